@@ -1,0 +1,1 @@
+"""Command-line layer: parses options, calls library functions, prints or writes results."""

@@ -1,0 +1,21 @@
+"""The Typer applications every command module registers on (imported by main.py)."""
+
+from __future__ import annotations
+
+import typer
+
+app = typer.Typer(
+    name="terrainctl",
+    help="Turn ground-robot logs into physical knowledge of the terrain under the wheels.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+simulate_app = typer.Typer(
+    help="Write realistic simulated logs (with a JSON truth sidecar) for tests and demos.",
+    no_args_is_help=True,
+    rich_markup_mode=None,
+)
+app.add_typer(simulate_app, name="simulate")

@@ -1,0 +1,68 @@
+"""`terrainctl info` and `terrainctl profiles`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ..io import load_log
+from ..io.profiles import builtin_profiles
+from ..io.summary import summarize
+from .app import app
+from .common import JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_errors, stdout_console
+
+
+@app.command("info")
+@handle_errors
+def info_cmd(
+    logs: list[Path] = typer.Argument(..., help="Log file(s)/bag folder(s); several CSV files together are one run."),
+    profile: Optional[str] = PROFILE_OPT,
+    msg_dir: Optional[Path] = MSG_DIR_OPT,
+    json_out: bool = JSON_OPT,
+) -> None:
+    """Format, duration, topics, mapped channels (unit, count, rate, span, NaNs), time base, warnings."""
+    log = load_log(logs, profile, msg_dir)
+    s = summarize(log)
+    if json_out:
+        emit_json(s)
+        return
+    from rich.table import Table
+    con = stdout_console()
+    con.print(f"[bold]{', '.join(s['paths'])}[/bold]")
+    con.print(f"format {s['format']}  duration {s['duration_s']:.3f} s  time base {s['time_base']}"
+              f"  profile {s['profile']}")
+    if s["topics"]:
+        tt = Table("topic", "type", "count", "rate Hz", title="topics")
+        for t in s["topics"]:
+            tt.add_row(t["topic"], t["type"], str(t["count"]), _fmt(t["rate_hz"]))
+        con.print(tt)
+    ct = Table("channel", "unit", "n", "rate Hz", "start s", "end s", "NaN", "source", title="channels")
+    for name, c in s["channels"].items():
+        ct.add_row(name, c["unit"], str(c["n"]), _fmt(c["rate_hz"]), _fmt(c["start_s"]),
+                   _fmt(c["end_s"]), str(c["nan"]), c["source"])
+    con.print(ct)
+    for w in s["warnings"]:
+        con.print(f"[yellow]warning:[/yellow] {w}")
+
+
+def _fmt(x: float | None) -> str:
+    return "-" if x is None else f"{x:.4g}"
+
+
+@app.command("profiles")
+@handle_errors
+def profiles_cmd(json_out: bool = JSON_OPT) -> None:
+    """List the built-in profiles (use one with --profile NAME, or give a TOML file)."""
+    profs = builtin_profiles()
+    if json_out:
+        emit_json([{"name": p.name, "kind": p.kind, "description": p.description,
+                    "maps": [{"source": m.source or f"{m.type}:{m.field}", "channel": m.channel,
+                              "unit": m.unit} for m in p.maps]} for p in profs])
+        return
+    from rich.table import Table
+    t = Table("name", "kind", "mappings", "description")
+    for p in profs:
+        t.add_row(p.name, p.kind or "any", str(len(p.maps)), p.description)
+    stdout_console().print(t)

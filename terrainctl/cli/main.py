@@ -1,0 +1,32 @@
+"""Entry point: registers every command module on the app."""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import typer
+
+from .. import __version__
+from .app import app
+
+# Command modules register themselves on import (order = order in --help).
+from . import info as _info  # noqa: F401,E402
+from . import export as _export  # noqa: F401,E402
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"terrainctl {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: Optional[bool] = typer.Option(None, "--version", callback=_version, is_eager=True,
+                                           help="Print the version and exit."),
+) -> None:
+    """Turn ground-robot logs into physical knowledge of the terrain under the wheels."""
+
+
+def run() -> None:
+    app()

@@ -1,0 +1,53 @@
+"""Error classes shared by the whole package; the CLI maps them to exit codes.
+
+Exit code table (documented in docs/cli.md):
+  0 ok, 1 internal error, 2 usage, 3 unreadable or invalid input,
+  4 required channel missing, 5 not enough data.
+"""
+
+from __future__ import annotations
+
+EXIT_OK = 0
+EXIT_INTERNAL = 1
+EXIT_USAGE = 2
+EXIT_INPUT = 3
+EXIT_CHANNEL = 4
+EXIT_NOT_ENOUGH_DATA = 5
+
+
+class TerrainctlError(Exception):
+    """Base class: a problem the user can act on, reported as one line."""
+
+    exit_code = EXIT_INTERNAL
+
+
+class UsageError(TerrainctlError):
+    """Bad options or option combinations."""
+
+    exit_code = EXIT_USAGE
+
+
+class InputError(TerrainctlError):
+    """A file that does not exist, cannot be read, or holds invalid content."""
+
+    exit_code = EXIT_INPUT
+
+
+class ProfileError(InputError):
+    """A profile file that does not parse or maps to unknown channels/units."""
+
+
+class ModelFileError(InputError):
+    """A model/calibration file with a wrong schema, version or checksum."""
+
+
+class ChannelMissingError(TerrainctlError):
+    """A channel a computation needs is not in the log."""
+
+    exit_code = EXIT_CHANNEL
+
+
+class NotEnoughDataError(TerrainctlError):
+    """The log holds too little of what the analysis needs (e.g. no turning)."""
+
+    exit_code = EXIT_NOT_ENOUGH_DATA

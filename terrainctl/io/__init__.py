@@ -1,0 +1,135 @@
+"""Ingestion facade: paths -> Log (format detected by content) and Log -> files.
+
+``load_log`` treats all given paths as one run (several CSV files at different rates);
+``load_runs`` groups paths into runs for analyses over many logs. Format-specific readers
+live in their own modules; this facade only dispatches.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+from ..errors import InputError, UsageError
+from ..log import Log
+from . import detect
+from .profiles import Profile, builtin_profiles, load_profile
+
+SIDECAR_SUFFIX = ".truth.json"
+WRITE_FORMATS = ("csv", "mcap", "mcap-json", "bag", "ros2")
+
+
+def sidecar_path(log_path: str | Path) -> Path:
+    p = Path(log_path)
+    return p.with_name(p.name + SIDECAR_SUFFIX)
+
+
+def read_sidecar(log_path: str | Path) -> dict | None:
+    sp = sidecar_path(log_path)
+    if not sp.is_file():
+        return None
+    try:
+        return json.loads(sp.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{sp}: unreadable truth sidecar ({exc})") from None
+
+
+def _auto_csv_profile(paths: list[Path]) -> Profile:
+    from .csvlog import read_header
+    headers = set()
+    for p in paths:
+        headers.update(read_header(p))
+    best, best_hits = load_profile("canonical-csv"), 0
+    from ..channels import CHANNELS
+    best_hits = len(headers & set(CHANNELS))
+    for prof in builtin_profiles():
+        if prof.kind != "csv" or not prof.maps:
+            continue
+        hits = len({m.source for m in prof.maps} & headers)
+        if hits > best_hits:
+            best, best_hits = prof, hits
+    return best
+
+
+def resolve_profile(profile: str | Profile | None) -> Profile | None:
+    if profile is None or isinstance(profile, Profile):
+        return profile
+    return load_profile(profile)
+
+
+def load_log(paths: list[str | Path], profile: str | Profile | None = None,
+             msg_dir: str | Path | None = None) -> Log:
+    """All ``paths`` as one run."""
+    if not paths:
+        raise UsageError("no input log given")
+    ps = [Path(p) for p in paths]
+    fmts = [detect.detect_format(p) for p in ps]
+    prof = resolve_profile(profile)
+    if all(f == detect.CSV for f in fmts):
+        from .csvlog import read_csv_run
+        if prof is None:
+            prof = _auto_csv_profile(ps)
+        log = read_csv_run(ps, prof)
+    elif any(f == detect.CSV for f in fmts):
+        raise InputError("mixing CSV and bag/MCAP inputs in one run is not supported: "
+                         + ", ".join(str(p) for p in ps))
+    else:
+        from .ros import read_ros_run
+        log = read_ros_run(ps, fmts, prof, msg_dir=msg_dir)
+    log.meta.setdefault("profile", prof.name if prof else log.meta.get("profile", ""))
+    if prof is not None and prof.geometry:
+        log.meta.setdefault("geometry", dict(prof.geometry))
+    truth = read_sidecar(ps[0])
+    if truth is not None:
+        log.meta["truth"] = truth
+    if not log.run:
+        log.run = _run_name(ps)
+    return log
+
+
+_RUN_NUMBER = re.compile(r"^(?P<prefix>[A-Za-z]+)_(?P<num>\d+)$")
+
+
+def _run_name(ps: list[Path]) -> str:
+    p = ps[0]
+    m = _RUN_NUMBER.match(p.stem)
+    if len(ps) > 1 and m:
+        return f"{p.parent.name}/{m.group('num')}" if p.parent.name else m.group("num")
+    return str(p)
+
+
+def group_runs(paths: list[str | Path]) -> list[list[Path]]:
+    """CSV files in one folder sharing a run number (imu_03.csv + pro_03.csv) form one run;
+    every other path is a run of its own. Order follows the first appearance."""
+    groups: dict[tuple, list[Path]] = {}
+    for raw in paths:
+        p = Path(raw)
+        key: tuple = ("path", str(p))
+        if p.is_file() and p.suffix.lower() in (".csv", ".tsv", ".txt"):
+            m = _RUN_NUMBER.match(p.stem)
+            if m:
+                key = ("csvrun", str(p.parent.resolve()), m.group("num"))
+        groups.setdefault(key, []).append(p)
+    return list(groups.values())
+
+
+def load_runs(paths: list[str | Path], profile: str | Profile | None = None,
+              msg_dir: str | Path | None = None) -> list[Log]:
+    prof = resolve_profile(profile)
+    return [load_log(g, prof, msg_dir) for g in group_runs(paths)]
+
+
+def write_log(log: Log, path: str | Path, fmt: str, truth: dict | None = None) -> None:
+    """Write ``log`` in ``fmt`` (one of WRITE_FORMATS) atomically, with an optional truth sidecar."""
+    if fmt not in WRITE_FORMATS:
+        raise UsageError(f"unknown output format {fmt!r}; choose one of {', '.join(WRITE_FORMATS)}")
+    if fmt == "csv":
+        from .csvlog import write_csv
+        write_csv(log, path)
+    else:
+        from .ros_write import write_ros
+        write_ros(log, path, fmt)
+    if truth is not None:
+        from .atomic import write_text_atomic
+        write_text_atomic(sidecar_path(path), json.dumps(truth, indent=2, sort_keys=True) + "\n")

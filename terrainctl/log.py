@@ -1,0 +1,186 @@
+"""The Log container: canonical channels, each on its own time stamps, plus provenance.
+
+Channels keep their native rates (an IMU at 100 Hz and motor currents at 6.5 Hz stay as
+recorded); ``Log.aligned`` builds one table on a common time base when an analysis needs it,
+without extrapolating past a channel's span and without interpolating across gaps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Iterable
+
+import numpy as np
+import pandas as pd
+
+from .channels import CHANNELS
+from .errors import ChannelMissingError, NotEnoughDataError
+
+
+@dataclass
+class Channel:
+    name: str
+    unit: str
+    t: np.ndarray  # seconds, strictly increasing float64
+    v: np.ndarray  # float64 values (object array for label channels)
+    source: str = ""
+
+    @property
+    def is_label(self) -> bool:
+        return self.v.dtype == object
+
+    @property
+    def n(self) -> int:
+        return int(self.t.size)
+
+    @property
+    def rate_hz(self) -> float:
+        if self.t.size < 2:
+            return float("nan")
+        dt = np.diff(self.t)
+        med = float(np.median(dt))
+        return 1.0 / med if med > 0 else float("nan")
+
+    def gap_threshold(self) -> float:
+        """A step longer than this is a gap: 5 median periods (tolerates jitter and bursts)."""
+        if self.t.size < 2:
+            return float("inf")
+        return 5.0 * float(np.median(np.diff(self.t)))
+
+    def gaps(self) -> list[tuple[float, float]]:
+        if self.t.size < 2:
+            return []
+        dt = np.diff(self.t)
+        idx = np.nonzero(dt > self.gap_threshold())[0]
+        return [(float(self.t[i]), float(self.t[i + 1])) for i in idx]
+
+
+@dataclass
+class TopicInfo:
+    topic: str
+    type: str
+    count: int
+    rate_hz: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"topic": self.topic, "type": self.type, "count": self.count,
+                "rate_hz": _finite_or_none(self.rate_hz)}
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if x is not None and np.isfinite(x) else None
+
+
+@dataclass
+class Log:
+    channels: dict[str, Channel]
+    format: str
+    paths: list[str]
+    time_base: str = "log_time"
+    topics: list[TopicInfo] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    meta: dict[str, Any] = field(default_factory=dict)  # profile geometry, sidecar truth, ...
+    run: str = ""
+
+    # -- access -------------------------------------------------------------------------
+    def has(self, *names: str) -> bool:
+        return all(n in self.channels for n in names)
+
+    def require(self, *names: str) -> None:
+        missing = [n for n in names if n not in self.channels]
+        if missing:
+            have = ", ".join(sorted(self.channels)) or "none"
+            raise ChannelMissingError(
+                f"{self.label}: required channel(s) {', '.join(missing)} missing (have: {have})")
+
+    def __getitem__(self, name: str) -> Channel:
+        self.require(name)
+        return self.channels[name]
+
+    @property
+    def label(self) -> str:
+        return self.run or (", ".join(self.paths) if self.paths else "<log>")
+
+    @property
+    def start_s(self) -> float:
+        starts = [c.t[0] for c in self.channels.values() if c.t.size]
+        return float(min(starts)) if starts else 0.0
+
+    @property
+    def end_s(self) -> float:
+        ends = [c.t[-1] for c in self.channels.values() if c.t.size]
+        return float(max(ends)) if ends else 0.0
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+    def add(self, name: str, t: np.ndarray, v: np.ndarray, unit: str | None = None,
+            source: str = "") -> None:
+        if unit is None:
+            unit = CHANNELS[name].unit if name in CHANNELS else ""
+        t = np.asarray(t, dtype=np.float64)
+        v = np.asarray(v) if np.asarray(v).dtype == object else np.asarray(v, dtype=np.float64)
+        self.channels[name] = Channel(name, unit, t, v, source)
+
+    # -- alignment ----------------------------------------------------------------------
+    def aligned(self, names: Iterable[str], rate_hz: float | None = None,
+                base: str | None = None, optional: Iterable[str] = ()) -> pd.DataFrame:
+        """One table with column ``t`` (s) and one column per channel on a common time base.
+
+        The base is a uniform grid at ``rate_hz``, or the stamps of channel ``base``, or (default)
+        the stamps of the fastest requested channel. Rows are restricted to the span every
+        required channel covers (no extrapolation); a value that would be interpolated across a
+        gap of its channel is NaN. Optional channels that are absent are omitted.
+        """
+        names = list(names)
+        self.require(*names)
+        opt = [n for n in optional if n in self.channels and n not in names]
+        cols = names + opt
+        if not cols:
+            raise NotEnoughDataError(f"{self.label}: no channels to align")
+        chans = [self.channels[n] for n in cols]
+        req = [self.channels[n] for n in names] or chans
+        if any(c.t.size == 0 for c in req):
+            empty = [c.name for c in req if c.t.size == 0]
+            raise NotEnoughDataError(f"{self.label}: channel(s) {', '.join(empty)} hold no samples")
+        lo = max(float(c.t[0]) for c in req)
+        hi = min(float(c.t[-1]) for c in req)
+        if hi <= lo:
+            raise NotEnoughDataError(f"{self.label}: channels {', '.join(names)} do not overlap in time")
+        if rate_hz:
+            tb = lo + np.arange(int(np.floor((hi - lo) * rate_hz)) + 1) / rate_hz
+        else:
+            ref = self.channels[base] if base else max(req, key=lambda c: (c.rate_hz if np.isfinite(c.rate_hz) else 0))
+            tb = ref.t[(ref.t >= lo) & (ref.t <= hi)]
+        out = {"t": tb}
+        for c in chans:
+            out[c.name] = resample(c, tb)
+        return pd.DataFrame(out)
+
+    def series(self, name: str) -> pd.Series:
+        c = self[name]
+        return pd.Series(c.v, index=pd.Index(c.t, name="t"), name=name)
+
+
+def resample(c: Channel, tb: np.ndarray) -> np.ndarray:
+    """Values of channel ``c`` at times ``tb``: linear for numbers, previous value for labels.
+
+    NaN outside the channel's span and inside its gaps (never bridged)."""
+    if c.t.size == 0:
+        return np.full(tb.shape, np.nan) if not c.is_label else np.full(tb.shape, None, dtype=object)
+    j = np.searchsorted(c.t, tb, side="right")  # c.t[j-1] <= tb < c.t[j]
+    inside = (tb >= c.t[0]) & (tb <= c.t[-1])
+    jl = np.clip(j - 1, 0, c.t.size - 1)
+    jr = np.clip(j, 0, c.t.size - 1)
+    step = c.t[jr] - c.t[jl]
+    in_gap = step > c.gap_threshold()
+    exact = c.t[jl] == tb
+    bad = ~inside | (in_gap & ~exact)
+    if c.is_label:
+        out = c.v[jl].copy()
+        out[bad] = None
+        return out
+    vals = np.interp(tb, c.t, c.v.astype(np.float64))
+    vals[bad] = np.nan
+    return vals
