@@ -12,6 +12,7 @@ from .app import app
 # Command modules register themselves on import (order = order in --help).
 from . import info as _info  # noqa: F401,E402
 from . import export as _export  # noqa: F401,E402
+from . import fit as _fit  # noqa: F401,E402
 
 
 def _version(value: bool) -> None:
