@@ -42,3 +42,10 @@ def test_temperature_round_trip(v, unit):
     f, o = conversion(unit, "degC")
     g, p = conversion("degC", unit)
     assert (v * f + o) * g + p == pytest.approx(v, rel=1e-9, abs=1e-9)
+
+
+def test_docs_channel_table_is_complete():
+    from pathlib import Path
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "channels.md").read_text()
+    for name, spec in CHANNELS.items():
+        assert f"| `{name}` | {spec.unit or '-'} |" in doc, f"docs/channels.md lacks {name}"
