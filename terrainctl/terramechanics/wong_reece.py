@@ -1,0 +1,231 @@
+"""Vectorised Wong–Reece model of a rigid driven wheel (methods.md 2.1).
+
+Angles are measured from the vertical through the axle; theta1 is the entry angle, theta2 the
+exit angle (default 0), theta_m = (c1 + c2 i) theta1 the angle of peak normal stress.
+
+    sigma1(th) = (k_c/b + k_phi) r^n (cos th - cos theta1)^n                  theta_m <= th <= theta1
+    sigma2(th) = (k_c/b + k_phi) r^n [cos(theta1 - (th - theta2)(theta1 - theta_m)/(theta_m - theta2))
+                                      - cos theta1]^n                          theta2 <= th <= theta_m
+    j(th)      = r_s (theta1 - th) - r (1 - i)(sin theta1 - sin th)
+    tau(th)    = (c + sigma tan phi)(1 - exp(-j/k)) * shear_scale
+    W  = r b  ∫ sigma cos th dth + r_s b ∫ tau sin th dth
+    DP = r_s b ∫ tau cos th dth - r b ∫ sigma sin th dth
+    T  = r_s^2 b ∫ tau dth
+
+r_s is the radius the soil is sheared at: r for a smooth wheel, r + lambda h with grousers
+(effects.grouser_shear_radius); shear_scale carries a rate-dependent shear strength
+(effects.rate_shear_factor). With r_s = r and shear_scale = 1 these are exactly the textbook
+equations. The compaction resistance b (k_c/b + k_phi) z^(n+1)/(n+1) is the sigma sin th part of
+the DP integral: it must not be added again.
+
+Integrals use fixed Gauss–Legendre quadrature on each of [theta2, theta_m] and [theta_m,
+theta1] separately (the stress has a kink at theta_m), vectorised over samples: every argument
+broadcasts against the others, so soil parameters may be per-sample arrays (used by fits).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping, Union
+
+import numpy as np
+
+from .soils import Soil, Wheel
+
+SOIL_KEYS = ("n", "k_c", "k_phi", "c", "phi", "k")
+DEFAULT_NODES = 24
+
+SoilLike = Union[Soil, Mapping[str, Any]]
+
+_GL_CACHE: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _gauss(m: int) -> tuple[np.ndarray, np.ndarray]:
+    if m not in _GL_CACHE:
+        x, w = np.polynomial.legendre.leggauss(m)
+        _GL_CACHE[m] = ((x + 1.0) / 2.0, w / 2.0)   # nodes/weights on [0, 1]
+    return _GL_CACHE[m]
+
+
+def soil_params(soil: SoilLike) -> dict[str, Any]:
+    """The six model parameters of a Soil, or of a mapping holding them (values may be arrays).
+
+    A mapping may give ``K`` (the combined modulus k_c/b + k_phi, N/m^(n+2)) instead of k_c and
+    k_phi: with one wheel width the two are not separately identifiable, so fits use K.
+    """
+    if isinstance(soil, Soil):
+        return {k: getattr(soil, k) for k in SOIL_KEYS}
+    d = dict(soil)
+    if "K" in d:
+        d.setdefault("k_c", 0.0)
+        d["k_phi"] = d.pop("K")
+    missing = [k for k in SOIL_KEYS if k not in d]
+    if missing:
+        raise ValueError(f"soil parameters missing: {', '.join(missing)}")
+    return {k: d[k] for k in SOIL_KEYS}
+
+
+def _col(x: Any) -> Any:
+    """Per-sample value as a column against the quadrature nodes."""
+    a = np.asarray(x, dtype=np.float64)
+    return a.reshape(-1, 1) if a.ndim else a
+
+
+def wheel_forces(theta1: Any, slip: Any, soil: SoilLike, wheel: Wheel, c1: Any, c2: Any,
+                 theta2: Any = 0.0, *, shear_scale: Any = 1.0, shear_radius: Any = None,
+                 nodes: int = DEFAULT_NODES) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(W [N], T [N*m], DP [N]) at entry angle ``theta1`` [rad] and slip ``slip`` [-].
+
+    All array arguments broadcast; the outputs have the broadcast shape (1-D at least)."""
+    p = soil_params(soil)
+    arrays = [theta1, slip, c1, c2, theta2, shear_scale] + [p[k] for k in SOIL_KEYS]
+    if shear_radius is not None:
+        arrays.append(shear_radius)
+    shape = np.broadcast_shapes(*(np.shape(a) for a in arrays))
+    shape = shape if shape else (1,)
+    size = int(np.prod(shape))
+
+    def flat(a: Any) -> np.ndarray:
+        return np.broadcast_to(np.asarray(a, dtype=np.float64), shape).reshape(size)
+
+    th1 = flat(theta1)
+    i = flat(slip)
+    th2 = flat(theta2)
+    r, b = float(wheel.radius), float(wheel.width)
+    rs = flat(r if shear_radius is None else shear_radius)
+    n, kc, kphi = flat(p["n"]), flat(p["k_c"]), flat(p["k_phi"])
+    coh, tphi, kk = flat(p["c"]), np.tan(flat(p["phi"])), flat(p["k"])
+    scale = flat(shear_scale)
+
+    thm = np.clip((flat(c1) + flat(c2) * i) * th1, th2, th1)
+    x, w = _gauss(nodes)
+    # Front [theta_m, theta1] and rear [theta2, theta_m] on one (size, 2m) grid.
+    front = thm[:, None] + (th1 - thm)[:, None] * x[None, :]
+    rear = th2[:, None] + (thm - th2)[:, None] * x[None, :]
+    th = np.concatenate([rear, front], axis=1)
+    wt = np.concatenate([(thm - th2)[:, None] * w[None, :], (th1 - thm)[:, None] * w[None, :]], axis=1)
+
+    m = x.size
+    span_rear = np.where(thm > th2, thm - th2, 1.0)
+    th_eq = th1[:, None] - (rear - th2[:, None]) * ((th1 - thm) / span_rear)[:, None]
+    arg = np.concatenate([np.cos(th_eq), np.cos(front)], axis=1) - np.cos(th1)[:, None]
+    np.maximum(arg, 0.0, out=arg)
+    modulus = (kc / b + kphi) * r ** n
+    sigma = modulus[:, None] * arg ** n[:, None]
+    jdisp = rs[:, None] * (th1[:, None] - th) - r * (1.0 - i)[:, None] * (np.sin(th1)[:, None] - np.sin(th))
+    tau = (coh[:, None] + sigma * tphi[:, None]) * (-np.expm1(-jdisp / kk[:, None])) * scale[:, None]
+    del m
+
+    cos_t, sin_t = np.cos(th), np.sin(th)
+    W = r * b * np.sum(wt * sigma * cos_t, axis=1) + rs * b * np.sum(wt * tau * sin_t, axis=1)
+    DP = rs * b * np.sum(wt * tau * cos_t, axis=1) - r * b * np.sum(wt * sigma * sin_t, axis=1)
+    T = rs ** 2 * b * np.sum(wt * tau, axis=1)
+    return W.reshape(shape), T.reshape(shape), DP.reshape(shape)
+
+
+THETA1_MIN = 1e-5      # rad: below this the wheel is on rigid ground for every practical load
+THETA1_MAX = 1.2       # rad: z = 0.64 r, far past where the model means anything
+
+
+def solve_entry_angle(W: Any, slip: Any, soil: SoilLike, wheel: Wheel, c1: Any, c2: Any,
+                      theta2: Any = 0.0, *, rtol: float = 1e-10, max_iter: int = 100,
+                      **force_kw: Any) -> np.ndarray:
+    """theta1 [rad] at which the vertical force balances the load ``W`` [N].
+
+    Vectorised Illinois (bracketed false position) on ln theta1 vs ln W, which is close to
+    linear (W ~ theta1^(n+1)), bracketed in [THETA1_MIN, THETA1_MAX]. Samples whose load the
+    soil cannot carry within the bracket (or W <= 0) give NaN."""
+    Wt = np.asarray(W, dtype=np.float64)
+    shape = np.broadcast_shapes(np.shape(Wt), np.shape(slip), np.shape(c1), np.shape(c2),
+                                np.shape(theta2))
+    shape = shape if shape else (1,)
+    size = int(np.prod(shape))
+    p = soil_params(soil)
+    pshape = np.broadcast_shapes(*(np.shape(p[k]) for k in SOIL_KEYS))
+    shape = np.broadcast_shapes(shape, pshape) if pshape else shape
+    size = int(np.prod(shape))
+
+    def flat(a: Any) -> np.ndarray:
+        return np.broadcast_to(np.asarray(a, dtype=np.float64), shape).reshape(size)
+
+    Wf, i, cc1, cc2, th2 = flat(Wt), flat(slip), flat(c1), flat(c2), flat(theta2)
+    pf = {k: flat(p[k]) for k in SOIL_KEYS}
+    extra = {k: (flat(v) if k in ("shear_scale", "shear_radius") and v is not None else v)
+             for k, v in force_kw.items()}
+
+    def g(u: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        sub = {k: v[idx] for k, v in pf.items()}
+        kw = {k: (v[idx] if isinstance(v, np.ndarray) and v.shape == (size,) else v)
+              for k, v in extra.items()}
+        w_model, _, _ = wheel_forces(np.exp(u), i[idx], sub, wheel, cc1[idx], cc2[idx], th2[idx], **kw)
+        return np.log(np.maximum(w_model, 1e-300)) - np.log(Wf[idx])
+
+    out = np.full(size, np.nan)
+    ok = np.isfinite(Wf) & (Wf > 0)
+    idx = np.nonzero(ok)[0]
+    if idx.size == 0:
+        return out.reshape(shape)
+    a = np.full(idx.size, np.log(max(THETA1_MIN, 1e-12)))
+    bnd = np.full(idx.size, np.log(THETA1_MAX))
+    ga, gb = g(a, idx), g(bnd, idx)
+    carry = (ga <= 0) & (gb >= 0)
+    idx, a, bnd, ga, gb = idx[carry], a[carry], bnd[carry], ga[carry], gb[carry]
+    side = np.zeros(idx.size, dtype=int)
+    active = np.ones(idx.size, dtype=bool)
+    u = (a + bnd) / 2
+    for _ in range(max_iter):
+        if not active.any():
+            break
+        k = np.nonzero(active)[0]
+        denom = gb[k] - ga[k]
+        uc = np.where(denom != 0, bnd[k] - gb[k] * (bnd[k] - a[k]) / np.where(denom != 0, denom, 1.0),
+                      (a[k] + bnd[k]) / 2)
+        gc = g(uc, idx[k])
+        u[k] = uc
+        done = (np.abs(gc) < rtol) | (np.abs(bnd[k] - a[k]) < 1e-14)
+        # Illinois: halve the retained end's value when the same end is kept twice running.
+        right = gc > 0
+        kb = k[right]
+        bnd[kb], gb[kb] = uc[right], gc[right]
+        ga[kb] = np.where(side[kb] == 1, ga[kb] / 2, ga[kb])
+        side[kb] = 1
+        kl = k[~right]
+        a[kl], ga[kl] = uc[~right], gc[~right]
+        gb[kl] = np.where(side[kl] == -1, gb[kl] / 2, gb[kl])
+        side[kl] = -1
+        active[k[done]] = False
+    out[idx] = np.exp(u)
+    return out.reshape(shape)
+
+
+@dataclass(frozen=True)
+class WheelState:
+    theta1: np.ndarray        # rad
+    sinkage: np.ndarray       # m, z = r (1 - cos theta1)
+    torque: np.ndarray        # N*m
+    drawbar_pull: np.ndarray  # N
+    normal_load: np.ndarray   # N (the balanced W)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: np.asarray(getattr(self, k)).tolist() for k in
+                ("theta1", "sinkage", "torque", "drawbar_pull", "normal_load")}
+
+
+def forward(W: Any, slip: Any, soil: SoilLike, wheel: Wheel, c1: Any, c2: Any,
+            theta2: Any = 0.0, **force_kw: Any) -> WheelState:
+    """Given load W [N] and slip i: theta1 from the W balance, then sinkage, T and DP."""
+    th1 = solve_entry_angle(W, slip, soil, wheel, c1, c2, theta2, **force_kw)
+    Wm, T, DP = wheel_forces(np.where(np.isfinite(th1), th1, 0.1), slip, soil, wheel, c1, c2,
+                             theta2, **force_kw)
+    bad = ~np.isfinite(th1)
+    T, DP, Wm = (np.where(bad, np.nan, a) for a in (T, DP, Wm))
+    z = wheel.radius * (1.0 - np.cos(th1))
+    return WheelState(theta1=th1, sinkage=z, torque=T, drawbar_pull=DP, normal_load=Wm)
+
+
+def sinkage_to_theta1(z: Any, radius: float) -> np.ndarray:
+    """theta1 = acos(1 - z/r); NaN where z is outside (0, r]."""
+    zz = np.asarray(z, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        out = np.arccos(1.0 - zz / radius)
+    return np.where((zz > 0) & (zz <= radius), out, np.nan)
