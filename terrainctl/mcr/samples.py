@@ -1,0 +1,134 @@
+"""Per-sample MCR table: (rate of turn, motor current) pairs inside the kept increasing-rate
+segments, aligned on the current's own stamps (currents are often the slower topic, e.g.
+6.5 Hz against a 100 Hz gyro on the Husky, and interpolating current would invent samples)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ChannelMissingError, NotEnoughDataError, UsageError
+from ..log import Channel, Log, resample
+from ..segment import SegmentResult, segment_log
+
+SIDES = ("both", "l", "r")
+# Skid-steer robots with four drives log per-wheel currents; a side is the mean of its wheels.
+_SIDE_WHEELS = {"l": ("l", "fl", "rl"), "r": ("r", "fr", "rr")}
+# Below this |rate| (rad/s, ~2.9 deg/s) a field-log sample is not counted as turning.
+FALLBACK_TURN_RATE = 0.05
+
+
+@dataclass
+class McrData:
+    samples: pd.DataFrame
+    segmentation: SegmentResult
+    notes: list[str] = field(default_factory=list)
+    fallback: bool = False   # True: all turning samples were used, not increasing-rate phases
+
+
+def side_current(log: Log, side: str) -> Channel | None:
+    """Motor current of one side ('l' or 'r'): its channel, or the mean of its wheels' channels."""
+    names = [f"motor_current_{w}" for w in _SIDE_WHEELS[side] if log.has(f"motor_current_{w}")]
+    if not names:
+        return None
+    if len(names) == 1 or names[0] == f"motor_current_{side}":
+        return log.channels[names[0]]
+    base = log.channels[names[0]]
+    vals = np.nanmean([resample(log.channels[n], base.t) for n in names], axis=0)
+    return Channel(f"motor_current_{side}", "A", base.t, vals, "mean of " + ", ".join(names))
+
+
+def _speed_channel(log: Log) -> Channel | None:
+    for n in ("cmd_speed", "odom_speed"):
+        if log.has(n):
+            return log.channels[n]
+    if log.has("wheel_speed_l", "wheel_speed_r"):
+        lc = log.channels["wheel_speed_l"]
+        v = 0.5 * (lc.v + resample(log.channels["wheel_speed_r"], lc.t))
+        return Channel("speed", "m/s", lc.t, v, "mean wheel speed")
+    return None
+
+
+def mcr_data(log: Log, side: str = "both", kind: str = "auto", min_segments: int = 3,
+             min_samples: int = 20, include_after_rest: bool = False) -> McrData:
+    """Segment ``log`` and collect the MCR samples of its kept increasing-rate segments.
+
+    With fewer than ``min_segments`` kept segments (field logs without clean manoeuvres) all
+    samples turning faster than FALLBACK_TURN_RATE are used instead, with a note. Raises
+    NotEnoughDataError when even that leaves fewer than ``min_samples`` per side.
+    """
+    if side not in SIDES:
+        raise UsageError(f"--side must be one of {', '.join(SIDES)}, not {side!r}")
+    log.require("gyro_z")
+    notes: list[str] = []
+    wanted = ("l", "r") if side == "both" else (side,)
+    currents = {s: side_current(log, s) for s in wanted}
+    missing = [s for s, c in currents.items() if c is None]
+    if len(missing) == len(wanted):
+        raise ChannelMissingError(
+            f"{log.label}: MCR needs motor current ({' or '.join('motor_current_' + s for s in wanted)})")
+    for s in missing:
+        notes.append(f"no motor current for side {s}; using the other side only")
+        del currents[s]
+
+    seg = segment_log(log, kind=kind)
+    notes.extend(seg.notes)
+    kept = seg.kept(include_after_rest=include_after_rest)
+    gyro = Channel("omega", "rad/s", seg.t, seg.rate, "gyro_z minus bias")
+    speed_ch = _speed_channel(log)
+    extra = [n for n in ("motor_temperature", "battery_voltage") if log.has(n)]
+    starts = np.array([s.start_s for s in kept])
+    ends = np.array([s.end_s for s in kept])
+    idx = np.array([s.index for s in kept], dtype=int)
+
+    def collect(fallback: bool) -> pd.DataFrame:
+        frames = []
+        for s, cur in currents.items():
+            ok = np.isfinite(cur.v)
+            tc, ic = cur.t[ok], cur.v[ok]
+            om = resample(gyro, tc)
+            if fallback:
+                sel = np.isfinite(om) & (np.abs(om) > max(FALLBACK_TURN_RATE, seg.threshold))
+                segno = np.full(tc.size, -1, dtype=int)
+            else:
+                k = np.searchsorted(starts, tc, side="right") - 1
+                inside = (k >= 0) & (tc <= ends[np.clip(k, 0, None)]) if starts.size else np.zeros(tc.size, bool)
+                sel = inside & np.isfinite(om)
+                segno = np.where(inside, idx[np.clip(k, 0, None)] if idx.size else -1, -1)
+            d = {"t": tc[sel], "omega": om[sel], "current": ic[sel],
+                 "speed": resample(speed_ch, tc[sel]) if speed_ch is not None else np.full(int(sel.sum()), np.nan),
+                 "side": np.full(int(sel.sum()), s, dtype=object), "segment": segno[sel]}
+            for n in extra:
+                d[n] = resample(log.channels[n], tc[sel])
+            frames.append(pd.DataFrame(d))
+        df = pd.concat(frames, ignore_index=True)
+        df["direction"] = np.where(df["omega"].to_numpy() >= 0, "left", "right")
+        return df
+
+    fallback = len(kept) < min_segments
+    df = collect(False) if not fallback else None
+    if df is not None and df.groupby("side").size().min() < min_samples:
+        fallback = True
+    if fallback:
+        notes.append(f"{len(kept)} usable increasing-rate segment(s) of {len(seg.segments)} found; "
+                     f"fell back to all samples turning faster than "
+                     f"{max(FALLBACK_TURN_RATE, seg.threshold):.3f} rad/s")
+        df = collect(True)
+    per_side = df.groupby("side").size()
+    if df.empty or per_side.min() < min_samples:
+        top = float(np.nanmax(np.abs(seg.rate))) if seg.rate.size else 0.0
+        raise NotEnoughDataError(
+            f"{log.label}: not enough turning for an MCR curve: found {len(seg.segments)} "
+            f"increasing-rate segment(s) ({len(kept)} usable) and {int(per_side.min()) if not df.empty else 0} "
+            f"current sample(s) turning faster than {max(FALLBACK_TURN_RATE, seg.threshold):.3f} rad/s "
+            f"(peak |rate| {top:.3f} rad/s); need at least {min_samples}")
+    return McrData(df, seg, notes, fallback)
+
+
+def mcr_samples(log: Log, side: str = "both", **kwargs) -> pd.DataFrame:
+    """Columns t, omega (rad/s, bias removed), current (A), speed (m/s), side ('l'/'r'),
+    segment (index, -1 in fallback), direction, + motor_temperature / battery_voltage if logged.
+    One row per current sample per side inside the kept increasing-rate segments."""
+    return mcr_data(log, side=side, **kwargs).samples

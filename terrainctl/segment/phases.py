@@ -1,0 +1,427 @@
+"""Increasing-rate phase detection (VFR rises, FSP holds) and fixed analysis windows."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ChannelMissingError, NotEnoughDataError, UsageError
+from ..log import Log
+
+# A rate below this (rad/s, ~1.1 deg/s) is never called a turn, whatever the noise floor says.
+MIN_TURN_RATE = 0.02
+# Gyro biases of MEMS/FOG gyros on ground robots stay well below this (rad/s, ~4.6 deg/s).
+MAX_BIAS = 0.08
+
+
+@dataclass(frozen=True)
+class Segment:
+    index: int
+    start_s: float
+    end_s: float
+    kind: str            # "rise" (zero -> peak), "hold" (constant commanded rate), "turn" (fallback)
+    direction: str       # "left" (rate > 0, counter-clockwise) or "right" (rate < 0)
+    peak_rate: float     # rad/s, signed, gyro bias removed
+    frequency_hz: float  # command frequency of the half cycle (NaN for holds)
+    speed: float         # m/s, mean linear speed over the segment (NaN when unknown)
+    kept: bool = True
+    after_rest: bool = False  # first turn after a rest: carries the static-friction breakaway
+    reason: str = ""          # why a segment was not kept
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["duration_s"] = self.duration_s
+        return d
+
+
+@dataclass
+class SegmentResult:
+    segments: list[Segment]
+    kind: str                 # "rise" or "hold"
+    bias: float               # rad/s, median gyro bias removed
+    noise: float              # rad/s, white-noise std of the gyro rate
+    threshold: float          # rad/s, hysteresis threshold of the lobe detector
+    t: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    rate: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))  # bias removed
+    notes: list[str] = field(default_factory=list)
+
+    def kept(self, include_after_rest: bool = True) -> list[Segment]:
+        return [s for s in self.segments if s.kept and (include_after_rest or not s.after_rest)]
+
+    def to_frame(self) -> pd.DataFrame:
+        cols = ["index", "start_s", "end_s", "duration_s", "kind", "direction", "peak_rate",
+                "frequency_hz", "speed", "kept", "after_rest", "reason"]
+        return pd.DataFrame([s.to_dict() for s in self.segments], columns=cols)
+
+
+# ---------------------------------------------------------------------------------------------
+# small signal helpers
+
+
+def _moving_average(x: np.ndarray, n: int) -> np.ndarray:
+    if n <= 1 or x.size < n:
+        return x.astype(np.float64, copy=True)
+    c = np.cumsum(np.concatenate(([0.0], x)))
+    half = n // 2
+    lo = np.clip(np.arange(x.size) - half, 0, x.size)
+    hi = np.clip(np.arange(x.size) + half + 1, 0, x.size)
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+def white_noise_std(x: np.ndarray) -> float:
+    """Noise std from second differences (a smooth signal hardly contributes; robust MAD)."""
+    if x.size < 5:
+        return float("nan")
+    d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
+    mad = float(np.median(np.abs(d2 - np.median(d2))))
+    return 1.4826 * mad / np.sqrt(6.0)
+
+
+def _pieces(t: np.ndarray) -> list[tuple[int, int]]:
+    """Index ranges [a, b) without message gaps (a step > 5 median periods is a gap)."""
+    if t.size < 2:
+        return [(0, t.size)]
+    dt = np.diff(t)
+    cut = np.flatnonzero(dt > 5.0 * np.median(dt)) + 1
+    edges = np.concatenate(([0], cut, [t.size]))
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def _hysteresis_state(x: np.ndarray, h: float) -> np.ndarray:
+    s = np.zeros(x.size, dtype=np.int8)
+    s[x > h] = 1
+    s[x < -h] = -1
+    idx = np.where(s != 0, np.arange(x.size), 0)
+    np.maximum.accumulate(idx, out=idx)
+    return s[idx]
+
+
+def estimate_bias(t: np.ndarray, rate: np.ndarray, noise: float,
+                  block_s: float = 0.5) -> tuple[np.ndarray, list[str]]:
+    """Gyro bias at each sample, from quiet stretches (std at the noise floor, mean near zero).
+
+    A constant-rate turn is also quiet, so only blocks whose mean is within MAX_BIAS of zero
+    count. Blocks are binned per minute and interpolated, which follows a slowly drifting bias.
+    """
+    notes: list[str] = []
+    centers, means = [], []
+    for a, b in _pieces(t):
+        if b - a < 4:
+            continue
+        fs = 1.0 / float(np.median(np.diff(t[a:b])))
+        n = max(4, int(round(block_s * fs)))
+        m = (b - a) // n
+        if m == 0:
+            continue
+        blk = rate[a:a + m * n].reshape(m, n)
+        tb = t[a:a + m * n].reshape(m, n).mean(axis=1)
+        mu = blk.mean(axis=1)
+        sd = blk.std(axis=1)
+        quiet = (sd < 1.6 * noise + 1e-4) & (np.abs(mu) < MAX_BIAS)
+        centers.append(tb[quiet])
+        means.append(mu[quiet])
+    c = np.concatenate(centers) if centers else np.zeros(0)
+    mu = np.concatenate(means) if means else np.zeros(0)
+    if c.size == 0:
+        notes.append("no quiet stretch near zero rate to estimate the gyro bias; assumed 0")
+        return np.zeros_like(rate), notes
+    if c.size < 20 or (c[-1] - c[0]) < 120.0:
+        return np.full_like(rate, float(np.median(mu))), notes
+    bins = np.floor((c - c[0]) / 60.0).astype(int)
+    bc = np.array([np.median(c[bins == k]) for k in np.unique(bins)])
+    bm = np.array([np.median(mu[bins == k]) for k in np.unique(bins)])
+    return np.interp(t, bc, bm), notes
+
+
+# ---------------------------------------------------------------------------------------------
+# VFR rises
+
+
+@dataclass
+class _Lobe:
+    sign: int
+    t_zero: float
+    t_peak: float
+    peak: float
+    complete: bool
+    after_rest: bool
+    piece: int
+
+
+def _zero_crossing(tp: np.ndarray, rp: np.ndarray, rs: np.ndarray, j: int, a: int,
+                   sign: int) -> float:
+    """Sub-sample zero crossing near smoothed crossing j (rs[j]*sign <= 0 < rs[j+1]*sign)."""
+    m = max(2, a - j)
+    lo, hi = max(0, j - m), min(rp.size, a + 1)
+    tt = tp[lo:hi] - tp[j]
+    if tt.size >= 3:
+        c1, c0 = np.polyfit(tt, rp[lo:hi], 1)
+        if c1 * sign > 0:
+            tz = -c0 / c1
+            if tt[0] <= tz <= tt[-1]:
+                return float(tp[j] + tz)
+    if j + 1 < rs.size and rs[j + 1] != rs[j]:
+        f = -rs[j] / (rs[j + 1] - rs[j])
+        return float(tp[j] + np.clip(f, 0.0, 1.0) * (tp[j + 1] - tp[j]))
+    return float(tp[j])
+
+
+def _peak(tp: np.ndarray, rp: np.ndarray, rs: np.ndarray, j: int, p: int,
+          sign: int) -> tuple[float, float]:
+    """Peak time and value: parabola through the raw rate around the smoothed maximum p."""
+    w = max(3, int(round(0.3 * (p - j))))
+    lo, hi = max(0, p - w), min(rp.size, p + w + 1)
+    tt = tp[lo:hi] - tp[p]
+    if tt.size >= 5:
+        c2, c1, c0 = np.polyfit(tt, rp[lo:hi], 2)
+        if c2 * sign < 0:
+            tv = -c1 / (2.0 * c2)
+            if tt[0] <= tv <= tt[-1]:
+                return float(tp[p] + tv), float(c0 - c1 * c1 / (4.0 * c2))
+    return float(tp[p]), float(rs[p])
+
+
+def _lobes(t: np.ndarray, r: np.ndarray, h: float, smooth_n: int, rest_s: float) -> list[_Lobe]:
+    out: list[_Lobe] = []
+    for k, (a0, b0) in enumerate(_pieces(t)):
+        tp, rp = t[a0:b0], r[a0:b0]
+        if tp.size < 8:
+            continue
+        rs = _moving_average(rp, smooth_n)
+        state = _hysteresis_state(rs, h)
+        starts = np.concatenate(([0], np.flatnonzero(np.diff(state)) + 1))
+        ends = np.concatenate((starts[1:], [state.size]))
+        loud = np.abs(rs) >= h
+        for i, (a, b) in enumerate(zip(starts, ends)):
+            sign = int(state[a])
+            if sign == 0:
+                continue
+            search_lo = int(starts[i - 1]) if i > 0 else 0
+            seg = sign * rs[search_lo:a]
+            nz = np.flatnonzero(seg <= 0.0)
+            if nz.size == 0:
+                continue  # the piece begins mid-lobe: no zero crossing to start from
+            j = search_lo + int(nz[-1])
+            t_zero = _zero_crossing(tp, rp, rs, j, a, sign)
+            p = j + int(np.argmax(sign * rs[j:b]))
+            complete = not (b == state.size and p >= b - 2)
+            t_peak, peak = _peak(tp, rp, rs, j, p, sign)
+            before = np.flatnonzero(loud[:j])
+            quiet_since = tp[before[-1]] if before.size else tp[0]
+            after_rest = (tp[j] - quiet_since) >= rest_s
+            out.append(_Lobe(sign, t_zero, max(t_peak, t_zero), peak, complete, after_rest, k))
+    return out
+
+
+def _command_crossings(ct: np.ndarray, cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Times where the command changes sign (midpoint of any zero plateau) and the new sign."""
+    s = np.sign(cv).astype(np.int8)
+    nzi = np.flatnonzero(s != 0)
+    if nzi.size < 2:
+        return np.zeros(0), np.zeros(0, dtype=np.int8)
+    sv = s[nzi]
+    flip = np.flatnonzero(np.diff(sv) != 0)
+    t_last = ct[nzi[flip]]
+    t_next = ct[nzi[flip + 1]]
+    return 0.5 * (t_last + t_next), sv[flip + 1]
+
+
+def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | None = None,
+                       cmd: np.ndarray | None = None, min_fraction: float = 0.35,
+                       rest_s: float = 0.5, smooth_s: float = 0.03) -> SegmentResult:
+    """Each lobe's rise from the zero crossing to the peak (0 -> +peak and 0 -> -peak).
+
+    ``rate`` is the raw gyro z rate (rad/s) on stamps ``t``; the bias is estimated and removed.
+    A lobe whose peak is below ``min_fraction`` of the typical (90th percentile) peak is a cycle
+    the robot failed to follow and is reported with kept=False.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    rate = np.asarray(rate, dtype=np.float64)
+    ok = np.isfinite(t) & np.isfinite(rate)
+    t, rate = t[ok], rate[ok]
+    if t.size < 10:
+        raise NotEnoughDataError(f"only {t.size} gyro samples; cannot find turning phases")
+    noise = white_noise_std(rate)
+    bias_t, notes = estimate_bias(t, rate, noise)
+    r = rate - bias_t
+    fs = 1.0 / float(np.median(np.diff(t)))
+    smooth_n = max(1, int(round(smooth_s * fs)) | 1)
+    amp = float(np.percentile(np.abs(r), 99))
+    h = max(5.0 * noise / np.sqrt(smooth_n), MIN_TURN_RATE, 0.08 * amp)
+    lobes = _lobes(t, r, h, smooth_n, rest_s)
+
+    full = [lb for lb in lobes if lb.complete]
+    ref = float(np.percentile([abs(lb.peak) for lb in full], 90)) if full else 0.0
+    cz, cs = (np.zeros(0), np.zeros(0, dtype=np.int8))
+    if cmd_t is not None and cmd is not None and len(cmd_t) > 2:
+        cz, cs = _command_crossings(np.asarray(cmd_t, float), np.asarray(cmd, float))
+
+    segs: list[Segment] = []
+    dt = 1.0 / fs
+    for i, lb in enumerate(lobes):
+        freq = float("nan")
+        if cz.size >= 2:
+            k = int(np.searchsorted(cz, lb.t_zero + 0.5 * dt, side="right")) - 1
+            if 0 <= k < cz.size and cs[k] != lb.sign:
+                k -= 1  # the robot lags more than a quarter period: the previous half cycle
+            if 0 <= k < cz.size - 1:
+                freq = 1.0 / (2.0 * (cz[k + 1] - cz[k]))
+        else:
+            nb = lobes[i + 1] if i + 1 < len(lobes) else None
+            pv = lobes[i - 1] if i > 0 else None
+            if nb is not None and nb.piece == lb.piece and nb.sign != lb.sign:
+                freq = 1.0 / (2.0 * (nb.t_zero - lb.t_zero))
+            elif pv is not None and pv.piece == lb.piece and pv.sign != lb.sign:
+                freq = 1.0 / (2.0 * (lb.t_zero - pv.t_zero))
+        reason = ""
+        if not lb.complete:
+            reason = "cut by the end of the log or a gap"
+        elif abs(lb.peak) < min_fraction * ref:
+            reason = f"peak {abs(lb.peak):.3f} rad/s < {min_fraction:.2f} x typical {ref:.3f}: not followed"
+        elif lb.t_peak - lb.t_zero < 3 * dt:
+            reason = "shorter than 3 samples"
+        segs.append(Segment(index=i, start_s=lb.t_zero, end_s=lb.t_peak, kind="rise",
+                            direction="left" if lb.sign > 0 else "right", peak_rate=lb.peak,
+                            frequency_hz=float(freq), speed=float("nan"), kept=not reason,
+                            after_rest=lb.after_rest, reason=reason))
+    return SegmentResult(segs, "rise", float(np.median(bias_t)), noise, h, t, r, notes)
+
+
+# ---------------------------------------------------------------------------------------------
+# FSP / spiral holds
+
+
+def find_hold_segments(t: np.ndarray, rate: np.ndarray, cmd_t: np.ndarray, cmd: np.ndarray, *,
+                       settle_s: float = 0.3, min_hold_s: float = 0.15) -> SegmentResult:
+    """Constant-command holds, minus a settling time for the rate lag; kept when |rate| grows."""
+    t = np.asarray(t, dtype=np.float64)
+    rate = np.asarray(rate, dtype=np.float64)
+    ok = np.isfinite(t) & np.isfinite(rate)
+    t, rate = t[ok], rate[ok]
+    if t.size < 10:
+        raise NotEnoughDataError(f"only {t.size} gyro samples; cannot find turning phases")
+    cmd_t = np.asarray(cmd_t, dtype=np.float64)
+    cmd = np.asarray(cmd, dtype=np.float64)
+    noise = white_noise_std(rate)
+    bias_t, notes = estimate_bias(t, rate, noise)
+    r = rate - bias_t
+    fs = 1.0 / float(np.median(np.diff(t)))
+    change = np.flatnonzero(np.diff(cmd) != 0) + 1
+    starts = np.concatenate(([0], change))
+    ends = np.concatenate((change, [cmd.size]))
+    segs: list[Segment] = []
+    prev_level = 0.0
+    t_last_nonzero = -np.inf
+    for a, b in zip(starts, ends):
+        level = float(cmd[a])
+        t0 = float(cmd_t[a])
+        t1 = float(cmd_t[b]) if b < cmd.size else float(cmd_t[-1])
+        if abs(level) < 1e-9:
+            prev_level = 0.0
+            continue
+        lo, hi = t0 + settle_s, t1
+        if hi - lo < min_hold_s:
+            prev_level = level
+            continue
+        i0, i1 = np.searchsorted(t, [lo, hi])
+        n_expect = (hi - lo) * fs
+        reason = ""
+        if i1 - i0 < max(3, 0.8 * n_expect):
+            reason = "message dropout inside the hold"
+        mean_rate = float(np.mean(r[i0:i1])) if i1 > i0 else float("nan")
+        if not reason and abs(level) < abs(prev_level) and np.sign(level) == np.sign(prev_level):
+            reason = "decreasing rate step"
+        after_rest = (prev_level == 0.0) and (t0 - t_last_nonzero >= 0.5)
+        segs.append(Segment(index=len(segs), start_s=lo, end_s=hi, kind="hold",
+                            direction="left" if level > 0 else "right", peak_rate=mean_rate,
+                            frequency_hz=float("nan"), speed=float("nan"), kept=not reason,
+                            after_rest=bool(after_rest), reason=reason))
+        prev_level = level
+        t_last_nonzero = t1
+    h = max(5.0 * noise, MIN_TURN_RATE)
+    return SegmentResult(segs, "hold", float(np.median(bias_t)), noise, h, t, r, notes)
+
+
+def _looks_like_holds(cmd_t: np.ndarray, cmd: np.ndarray) -> bool:
+    """Holds (FSP/spiral) when constant non-zero command runs >= 0.4 s cover most turning time."""
+    nz = cmd != 0
+    if cmd.size < 3 or not nz.any():
+        return False
+    change = np.flatnonzero(np.diff(cmd) != 0) + 1
+    starts = np.concatenate(([0], change))
+    ends = np.concatenate((change, [cmd.size]))
+    t_end = np.append(cmd_t, cmd_t[-1])
+    dur = t_end[ends] - cmd_t[starts]
+    turning = cmd[starts] != 0
+    long_runs = dur[turning & (dur >= 0.4)].sum()
+    total = dur[turning].sum()
+    return total > 0 and long_runs / total > 0.5
+
+
+def _segment_speed(log: Log, start: float, end: float) -> float:
+    for names in (("cmd_speed",), ("odom_speed",), ("wheel_speed_l", "wheel_speed_r")):
+        if log.has(*names):
+            vals = []
+            for n in names:
+                c = log.channels[n]
+                i0, i1 = np.searchsorted(c.t, [start, end])
+                v = c.v[i0:i1] if i1 > i0 else np.interp([0.5 * (start + end)], c.t, c.v)
+                vals.append(float(np.nanmean(v)))
+            return float(np.mean(vals))
+    return float("nan")
+
+
+def segment_log(log: Log, kind: str = "auto", **kwargs: Any) -> SegmentResult:
+    """Segment a log's gyro z rate: "rise" (VFR/field turns), "hold" (FSP/spiral) or "auto"."""
+    if not log.has("gyro_z"):
+        raise ChannelMissingError(f"{log.label}: segmentation needs gyro_z (rate of turn)")
+    g = log.channels["gyro_z"]
+    has_cmd = log.has("cmd_yaw_rate") and log.channels["cmd_yaw_rate"].n > 2
+    if kind not in ("auto", "rise", "hold"):
+        raise UsageError(f"segment kind must be auto, rise or hold, not {kind!r}")
+    if kind == "auto":
+        kind = "hold" if has_cmd and _looks_like_holds(log.channels["cmd_yaw_rate"].t,
+                                                        log.channels["cmd_yaw_rate"].v) else "rise"
+    if kind == "hold":
+        if not has_cmd:
+            raise ChannelMissingError(f"{log.label}: hold segmentation needs cmd_yaw_rate")
+        c = log.channels["cmd_yaw_rate"]
+        res = find_hold_segments(g.t, g.v, c.t, c.v, **kwargs)
+    else:
+        c = log.channels.get("cmd_yaw_rate") if has_cmd else None
+        res = find_rise_segments(g.t, g.v, cmd_t=c.t if c is not None else None,
+                                 cmd=c.v if c is not None else None, **kwargs)
+    res.segments = [Segment(**{**{k: v for k, v in asdict(s).items()},
+                               "speed": _segment_speed(log, s.start_s, s.end_s)})
+                    for s in res.segments]
+    return res
+
+
+# ---------------------------------------------------------------------------------------------
+# fixed windows
+
+
+def fixed_windows(t: np.ndarray, duration: float, overlap: float = 0.0) -> np.ndarray:
+    """Windows [start, end) of ``duration`` s stepping by duration*(1-overlap), inside t's span.
+
+    Returns an (n, 2) float array; n = 0 when the span is shorter than one window.
+    """
+    if not duration > 0:
+        raise UsageError(f"window duration must be > 0 s, not {duration}")
+    if not 0.0 <= overlap < 1.0:
+        raise UsageError(f"window overlap must be in [0, 1), not {overlap}")
+    t = np.asarray(t, dtype=np.float64)
+    if t.size == 0:
+        return np.zeros((0, 2))
+    t0, t1 = float(np.nanmin(t)), float(np.nanmax(t))
+    step = duration * (1.0 - overlap)
+    n = int(np.floor((t1 - t0 - duration) / step + 1e-9)) + 1 if t1 - t0 >= duration - 1e-12 else 0
+    starts = t0 + step * np.arange(max(n, 0))
+    return np.column_stack((starts, starts + duration))
