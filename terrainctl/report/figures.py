@@ -1,0 +1,85 @@
+"""Figure plumbing: matplotlib without pyplot (no global state, safe in worker processes),
+PNG encoding, and the house rule that every numeric axis says its unit.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+from typing import Iterable
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .model import FigureBlock
+
+DPI = 110
+# A unit in parentheses or brackets at the end of an axis label: "rate of turn (rad/s)".
+_UNIT_RE = re.compile(r"[\(\[][^\)\]]+[\)\]]\s*$")
+# Categorical axes carry names, not quantities; they are marked with this attribute.
+_CATEGORICAL_ATTR = "_terrainctl_categorical"
+# Plotting more points than pixels only makes PNGs bigger.
+MAX_POINTS = 4000
+
+
+def new_figure(width_in: float = 7.0, height_in: float = 3.6, nrows: int = 1,
+               ncols: int = 1, **subplot_kw) -> tuple[Figure, np.ndarray]:
+    fig = Figure(figsize=(width_in, height_in), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, squeeze=False, **subplot_kw)
+    return fig, axes
+
+
+def mark_categorical(ax, *axes: str) -> None:
+    """Declare that the x and/or y axis of ``ax`` holds categories (channel names, labels)."""
+    setattr(ax, _CATEGORICAL_ATTR, set(axes) | getattr(ax, _CATEGORICAL_ATTR, set()))
+
+
+def unlabelled_axes(fig: Figure) -> list[str]:
+    """Problems with axis labels: each numeric axis needs a label ending in its unit."""
+    problems = []
+    for i, ax in enumerate(fig.axes):
+        if not ax.get_visible() or not ax.axison:
+            continue
+        cat = getattr(ax, _CATEGORICAL_ATTR, set())
+        for which, label in (("x", ax.get_xlabel()), ("y", ax.get_ylabel())):
+            if not label.strip():
+                problems.append(f"axes {i}: no {which} label")
+            elif which not in cat and not _UNIT_RE.search(label):
+                problems.append(f"axes {i}: {which} label {label!r} has no unit")
+    return problems
+
+
+def render(fig: Figure, name: str, caption: str, alt: str = "") -> FigureBlock:
+    """Encode ``fig`` as PNG; refuses a figure without a caption or without axis units."""
+    if not caption.strip():
+        raise ValueError(f"figure {name!r} has no caption")
+    problems = unlabelled_axes(fig)
+    if problems:
+        raise ValueError(f"figure {name!r}: " + "; ".join(problems))
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+    return FigureBlock(name=safe_name(name), caption=caption.strip(), png=buf.getvalue(),
+                       alt=alt or caption.split(".")[0])
+
+
+def safe_name(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "figure"
+
+
+def thin(*arrays: np.ndarray, max_points: int = MAX_POINTS) -> tuple[np.ndarray, ...]:
+    """Every k-th sample so a line plot stays under ``max_points`` (shape is kept visually)."""
+    n = len(arrays[0]) if arrays else 0
+    if n <= max_points:
+        return arrays
+    step = int(np.ceil(n / max_points))
+    return tuple(np.asarray(a)[::step] for a in arrays)
+
+
+def finite(*arrays: Iterable[float]) -> tuple[np.ndarray, ...]:
+    arrs = [np.asarray(a, dtype=np.float64) for a in arrays]
+    keep = np.ones(arrs[0].shape, dtype=bool)
+    for a in arrs:
+        keep &= np.isfinite(a)
+    return tuple(a[keep] for a in arrs)
