@@ -1,0 +1,1 @@
+"""Terrain classifiers (Brooks-Iagnemma voting, TIC PNN, MCR features, SVM baseline), model files, evaluation."""

@@ -1,0 +1,384 @@
+"""Estimators with fit/predict and plain-data parameters (lists of numbers, no pickles).
+
+- ``PairwiseVoting``: Brooks & Iagnemma (chapter section 4.1): PCA by SVD, one Fisher linear
+  discriminant per pair of terrains, Mahalanobis distances, conservative voting with "unknown".
+- ``PNN``: probabilistic neural network (Parzen Gaussian density per class, equal priors), the
+  classifier of Collins & Coyle's Terrain Input Classification.
+- ``SVMClassifier``: scikit-learn SVC (RBF) trained, then stored as support vectors, dual
+  coefficients, intercepts and gamma and evaluated in numpy (one-vs-one, libsvm's layout).
+- ``LogisticClassifier``: scikit-learn multinomial logistic regression (standardised inputs),
+  stored as coefficients.
+
+Every estimator's ``scores`` are per-class numbers, larger = more likely; ``probabilities``
+turns them into a distribution (used by the optional temporal smoothing).
+"""
+
+from __future__ import annotations
+
+from itertools import combinations
+from typing import Any, Sequence
+
+import numpy as np
+from scipy.special import logsumexp, softmax
+
+from ..errors import ModelFileError, NotEnoughDataError
+
+UNKNOWN = "unknown"
+
+
+def _arr(x: Any, name: str, ndim: int | None = None) -> np.ndarray:
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ModelFileError(f"model parameter {name} is not numeric") from None
+    if ndim is not None and a.ndim != ndim:
+        raise ModelFileError(f"model parameter {name} must be {ndim}-D, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ModelFileError(f"model parameter {name} holds non-finite values")
+    return a
+
+
+def _check_fit(X: np.ndarray, y: Sequence[str]) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    X = np.asarray(X, dtype=np.float64)
+    y = np.asarray([str(v) for v in y], dtype=object)
+    if X.ndim != 2 or X.shape[0] != y.size:
+        raise ValueError("X must be (n_samples, n_features) with one label per row")
+    classes = sorted(set(y.tolist()))
+    if len(classes) < 2:
+        raise NotEnoughDataError(f"training needs at least two terrains, got {classes}")
+    return X, y, classes
+
+
+class PairwiseVoting:
+    method = "vibration"
+
+    def __init__(self, p: int | None = None, variance: float = 0.9, p_max: int = 15,
+                 threshold: float = 1.0) -> None:
+        self.p = p
+        self.variance = variance
+        self.p_max = p_max
+        self.threshold = threshold
+
+    def fit(self, X: np.ndarray, y: Sequence[str]) -> "PairwiseVoting":
+        X, y, classes = _check_fit(X, y)
+        self.classes_ = classes
+        self.mean_ = X.mean(axis=0)
+        Yh = (X - self.mean_).T  # frequencies x segments, the chapter's layout
+        U, S, _ = np.linalg.svd(Yh, full_matrices=False)
+        rank = int(np.sum(S > S[0] * 1e-10)) if S.size else 0
+        if self.p is not None:
+            p = min(int(self.p), rank)
+        else:
+            frac = np.cumsum(S ** 2) / np.sum(S ** 2)
+            p = min(int(np.searchsorted(frac, self.variance) + 1), self.p_max, rank)
+        p = max(p, 1)
+        self.p_ = p
+        self.U_ = U[:, :p]
+        self.S_ = S[:p]
+        W = self.project(X)
+        self.pairs_: list[dict[str, Any]] = []
+        for a, b in combinations(classes, 2):
+            Wa, Wb = W[y == a], W[y == b]
+            wa, wb = Wa.mean(axis=0), Wb.mean(axis=0)
+            Wh = np.hstack([(Wa - wa).T / np.sqrt(len(Wa)), (Wb - wb).T / np.sqrt(len(Wb))])
+            Ub, Sb, _ = np.linalg.svd(Wh, full_matrices=False)
+            keep = Sb > Sb[0] * 1e-8
+            Ub, Sb = Ub[:, keep], Sb[keep]
+            d = Ub @ ((Ub.T @ (wa - wb)) / Sb ** 2)  # U_b S_b^-1 S_b^-1 U_b^T (w_a - w_b)
+            da, db = Wa @ d, Wb @ d
+            self.pairs_.append({"a": a, "b": b, "d": d, "mean_a": float(da.mean()),
+                                "sd_a": float(max(da.std(), 1e-12)), "mean_b": float(db.mean()),
+                                "sd_b": float(max(db.std(), 1e-12))})
+        return self
+
+    def project(self, X: np.ndarray) -> np.ndarray:
+        """W = S^-1 U^T y for each row y (after subtracting the training mean)."""
+        return ((np.asarray(X, dtype=np.float64) - self.mean_) @ self.U_) / self.S_
+
+    def votes(self, X: np.ndarray) -> np.ndarray:
+        """(n, n_classes, 3): positive, negative and "unknown" votes of each class."""
+        W = self.project(X)
+        idx = {c: i for i, c in enumerate(self.classes_)}
+        out = np.zeros((W.shape[0], len(self.classes_), 3), dtype=np.int64)
+        for pr in self.pairs_:
+            dy = W @ pr["d"]
+            ma = np.abs(dy - pr["mean_a"]) / pr["sd_a"]
+            mb = np.abs(dy - pr["mean_b"]) / pr["sd_b"]
+            ia, ib = idx[pr["a"]], idx[pr["b"]]
+            unk = np.abs(ma - mb) < self.threshold
+            a_wins = ~unk & (ma < mb)
+            b_wins = ~unk & (mb <= ma)
+            out[:, ia, 0] += a_wins
+            out[:, ib, 1] += a_wins
+            out[:, ib, 0] += b_wins
+            out[:, ia, 1] += b_wins
+            out[:, ia, 2] += unk
+            out[:, ib, 2] += unk
+        return out
+
+    def scores(self, X: np.ndarray) -> np.ndarray:
+        v = self.votes(X)
+        return (v[..., 0] - v[..., 1]).astype(np.float64)
+
+    def probabilities(self, X: np.ndarray) -> np.ndarray:
+        return softmax(self.scores(X), axis=1)
+
+    def predict(self, X: np.ndarray) -> list[str]:
+        return self.decide(self.votes(X))
+
+    def decide(self, v: np.ndarray) -> list[str]:
+        """A terrain is returned only if it has (a) more positive votes than any other class,
+        (b) no negative vote, (c) more positive than "unknown" votes; else "unknown"."""
+        labels = []
+        for row in v:
+            pos, neg, unk = row[:, 0], row[:, 1], row[:, 2]
+            k = int(np.argmax(pos))
+            others = np.delete(pos, k)
+            ok = (others.size == 0 or pos[k] > others.max()) and neg[k] == 0 and pos[k] > unk[k]
+            labels.append(self.classes_[k] if ok else UNKNOWN)
+        return labels
+
+    def get_params(self) -> dict[str, Any]:
+        return {"classes": self.classes_, "p": self.p_, "threshold": self.threshold,
+                "mean": self.mean_.tolist(), "U": self.U_.tolist(), "S": self.S_.tolist(),
+                "pairs": [{**pr, "d": pr["d"].tolist()} for pr in self.pairs_]}
+
+    @classmethod
+    def from_params(cls, d: dict[str, Any]) -> "PairwiseVoting":
+        try:
+            m = cls(p=int(d["p"]), threshold=float(d["threshold"]))
+            m.classes_ = [str(c) for c in d["classes"]]
+            m.p_ = int(d["p"])
+            m.mean_ = _arr(d["mean"], "mean", 1)
+            m.U_ = _arr(d["U"], "U", 2)
+            m.S_ = _arr(d["S"], "S", 1)
+            m.pairs_ = []
+            for pr in d["pairs"]:
+                m.pairs_.append({"a": str(pr["a"]), "b": str(pr["b"]), "d": _arr(pr["d"], "d", 1),
+                                 **{k: float(pr[k]) for k in ("mean_a", "sd_a", "mean_b", "sd_b")}})
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(f"vibration model parameters incomplete ({exc})") from None
+        if m.U_.shape != (m.mean_.size, m.p_) or m.S_.size != m.p_:
+            raise ModelFileError("vibration model: PCA matrices do not match the feature size")
+        if len(m.pairs_) != len(m.classes_) * (len(m.classes_) - 1) // 2:
+            raise ModelFileError("vibration model: wrong number of pairwise discriminants")
+        return m
+
+
+class _Standardised:
+    def _fit_scaler(self, X: np.ndarray) -> np.ndarray:
+        self.mu_ = X.mean(axis=0)
+        self.sd_ = X.std(axis=0)
+        self.sd_[self.sd_ < 1e-12] = 1.0
+        return (X - self.mu_) / self.sd_
+
+    def _scale(self, X: np.ndarray) -> np.ndarray:
+        return (np.asarray(X, dtype=np.float64) - self.mu_) / self.sd_
+
+
+class PNN(_Standardised):
+    """Parzen-window density per class with a Gaussian kernel of width ``sigma`` (in units of
+    the standardised features divided by sqrt(dim)); equal priors; the highest density wins.
+    ``sigma=None`` picks it from a grid by leave-one-out accuracy on the training set."""
+
+    method = "pnn"
+    SIGMA_GRID = (0.1, 0.15, 0.2, 0.3, 0.45, 0.7, 1.0)
+
+    def __init__(self, sigma: float | None = None) -> None:
+        self.sigma = sigma
+
+    def fit(self, X: np.ndarray, y: Sequence[str]) -> "PNN":
+        X, y, classes = _check_fit(X, y)
+        self.classes_ = classes
+        Z = self._fit_scaler(X)
+        self.train_ = Z
+        self.train_y_ = np.array([classes.index(v) for v in y], dtype=np.int64)
+        self.sigma_ = float(self.sigma) if self.sigma else self._select_sigma(Z)
+        return self
+
+    def _select_sigma(self, Z: np.ndarray) -> float:
+        sub = Z if Z.shape[0] <= 1500 else Z[np.linspace(0, Z.shape[0] - 1, 1500).astype(int)]
+        ysub = self.train_y_ if Z.shape[0] <= 1500 else self.train_y_[np.linspace(0, Z.shape[0] - 1, 1500).astype(int)]
+        d2 = _sqdist(sub, sub) / Z.shape[1]
+        np.fill_diagonal(d2, np.inf)
+        best, best_acc = self.SIGMA_GRID[0], -1.0
+        for s in self.SIGMA_GRID:
+            logk = -d2 / (2 * s * s)
+            dens = np.stack([logsumexp(logk[:, ysub == c], axis=1) - np.log(max(1, np.sum(ysub == c)))
+                             for c in range(len(self.classes_))], axis=1)
+            acc = float(np.mean(np.argmax(dens, axis=1) == ysub))
+            if acc > best_acc + 1e-9:
+                best, best_acc = s, acc
+        return float(best)
+
+    def log_density(self, X: np.ndarray) -> np.ndarray:
+        Z = self._scale(X)
+        d2 = _sqdist(Z, self.train_) / self.train_.shape[1]
+        logk = -d2 / (2 * self.sigma_ ** 2)
+        return np.stack([logsumexp(logk[:, self.train_y_ == c], axis=1) - np.log(np.sum(self.train_y_ == c))
+                         for c in range(len(self.classes_))], axis=1)
+
+    def scores(self, X: np.ndarray) -> np.ndarray:
+        return self.probabilities(X)
+
+    def probabilities(self, X: np.ndarray) -> np.ndarray:
+        return softmax(self.log_density(X), axis=1)
+
+    def predict(self, X: np.ndarray) -> list[str]:
+        return [self.classes_[k] for k in np.argmax(self.log_density(X), axis=1)]
+
+    def get_params(self) -> dict[str, Any]:
+        return {"classes": self.classes_, "sigma": self.sigma_, "mu": self.mu_.tolist(),
+                "sd": self.sd_.tolist(), "train": self.train_.tolist(), "train_y": self.train_y_.tolist()}
+
+    @classmethod
+    def from_params(cls, d: dict[str, Any]) -> "PNN":
+        try:
+            m = cls(sigma=float(d["sigma"]))
+            m.classes_ = [str(c) for c in d["classes"]]
+            m.sigma_ = float(d["sigma"])
+            m.mu_, m.sd_ = _arr(d["mu"], "mu", 1), _arr(d["sd"], "sd", 1)
+            m.train_ = _arr(d["train"], "train", 2)
+            m.train_y_ = np.asarray(d["train_y"], dtype=np.int64)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(f"PNN model parameters incomplete ({exc})") from None
+        if m.train_.shape[1] != m.mu_.size or m.train_y_.size != m.train_.shape[0] or \
+                set(np.unique(m.train_y_)) != set(range(len(m.classes_))) or m.sigma_ <= 0:
+            raise ModelFileError("PNN model: inconsistent training set")
+        return m
+
+
+def _sqdist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    return np.maximum((A * A).sum(1)[:, None] + (B * B).sum(1)[None, :] - 2 * A @ B.T, 0.0)
+
+
+class SVMClassifier(_Standardised):
+    method = "svm"
+
+    def __init__(self, C: float = 10.0, gamma: float | str = "scale") -> None:
+        self.C = C
+        self.gamma = gamma
+
+    def fit(self, X: np.ndarray, y: Sequence[str]) -> "SVMClassifier":
+        from sklearn.svm import SVC
+        X, y, classes = _check_fit(X, y)
+        Z = self._fit_scaler(X)
+        svc = SVC(C=self.C, kernel="rbf", gamma=self.gamma, decision_function_shape="ovo")
+        svc.fit(Z, y.astype(str))
+        self.classes_ = [str(c) for c in svc.classes_]
+        self.sv_ = svc.support_vectors_.copy()
+        self.dual_ = svc.dual_coef_.copy()
+        self.intercept_ = svc.intercept_.copy()
+        self.n_support_ = svc.n_support_.astype(np.int64).copy()
+        self.gamma_ = float(svc._gamma)
+        return self
+
+    def decision(self, X: np.ndarray) -> np.ndarray:
+        """One-vs-one decision values in libsvm's pair order (0,1), (0,2), ..., (1,2), ..."""
+        Z = self._scale(X)
+        K = np.exp(-self.gamma_ * _sqdist(Z, self.sv_))
+        starts = np.concatenate([[0], np.cumsum(self.n_support_)])
+        k = len(self.classes_)
+        out = np.zeros((Z.shape[0], k * (k - 1) // 2))
+        p = 0
+        for i in range(k):
+            for j in range(i + 1, k):
+                si = slice(starts[i], starts[i + 1])
+                sj = slice(starts[j], starts[j + 1])
+                out[:, p] = K[:, si] @ self.dual_[j - 1, si] + K[:, sj] @ self.dual_[i, sj] + self.intercept_[p]
+                p += 1
+        return out
+
+    def scores(self, X: np.ndarray) -> np.ndarray:
+        dec = self.decision(X)
+        k = len(self.classes_)
+        votes = np.zeros((dec.shape[0], k))
+        p = 0
+        for i in range(k):
+            for j in range(i + 1, k):
+                votes[:, i] += dec[:, p] > 0
+                votes[:, j] += dec[:, p] <= 0
+                p += 1
+        return votes / max(1, k - 1)
+
+    def probabilities(self, X: np.ndarray) -> np.ndarray:
+        return softmax(4.0 * self.scores(X), axis=1)
+
+    def predict(self, X: np.ndarray) -> list[str]:
+        return [self.classes_[k] for k in np.argmax(self.scores(X), axis=1)]
+
+    def get_params(self) -> dict[str, Any]:
+        return {"classes": self.classes_, "C": self.C, "gamma": self.gamma_, "mu": self.mu_.tolist(),
+                "sd": self.sd_.tolist(), "support_vectors": self.sv_.tolist(),
+                "dual_coef": self.dual_.tolist(), "intercept": self.intercept_.tolist(),
+                "n_support": self.n_support_.tolist()}
+
+    @classmethod
+    def from_params(cls, d: dict[str, Any]) -> "SVMClassifier":
+        try:
+            m = cls(C=float(d["C"]), gamma=float(d["gamma"]))
+            m.classes_ = [str(c) for c in d["classes"]]
+            m.gamma_ = float(d["gamma"])
+            m.mu_, m.sd_ = _arr(d["mu"], "mu", 1), _arr(d["sd"], "sd", 1)
+            m.sv_ = _arr(d["support_vectors"], "support_vectors", 2)
+            m.dual_ = _arr(d["dual_coef"], "dual_coef", 2)
+            m.intercept_ = _arr(d["intercept"], "intercept", 1)
+            m.n_support_ = np.asarray(d["n_support"], dtype=np.int64)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(f"SVM model parameters incomplete ({exc})") from None
+        k = len(m.classes_)
+        if m.n_support_.size != k or m.n_support_.sum() != m.sv_.shape[0] or \
+                m.dual_.shape != (k - 1, m.sv_.shape[0]) or m.intercept_.size != k * (k - 1) // 2 \
+                or m.sv_.shape[1] != m.mu_.size:
+            raise ModelFileError("SVM model: support vectors, coefficients and classes do not match")
+        return m
+
+
+class LogisticClassifier(_Standardised):
+    method = "logistic"
+
+    def __init__(self, C: float = 1.0) -> None:
+        self.C = C
+
+    def fit(self, X: np.ndarray, y: Sequence[str]) -> "LogisticClassifier":
+        from sklearn.linear_model import LogisticRegression
+        X, y, classes = _check_fit(X, y)
+        Z = self._fit_scaler(X)
+        lr = LogisticRegression(C=self.C, max_iter=2000)
+        lr.fit(Z, y.astype(str))
+        self.classes_ = [str(c) for c in lr.classes_]
+        coef, icpt = lr.coef_, lr.intercept_
+        if coef.shape[0] == 1:  # binary: sklearn keeps one row for the second class
+            coef = np.vstack([-coef / 2, coef / 2])
+            icpt = np.array([-icpt[0] / 2, icpt[0] / 2])
+        self.coef_, self.icpt_ = coef, icpt
+        return self
+
+    def scores(self, X: np.ndarray) -> np.ndarray:
+        return self.probabilities(X)
+
+    def probabilities(self, X: np.ndarray) -> np.ndarray:
+        return softmax(self._scale(X) @ self.coef_.T + self.icpt_, axis=1)
+
+    def predict(self, X: np.ndarray) -> list[str]:
+        return [self.classes_[k] for k in np.argmax(self.probabilities(X), axis=1)]
+
+    def get_params(self) -> dict[str, Any]:
+        return {"classes": self.classes_, "C": self.C, "mu": self.mu_.tolist(), "sd": self.sd_.tolist(),
+                "coef": self.coef_.tolist(), "intercept": self.icpt_.tolist()}
+
+    @classmethod
+    def from_params(cls, d: dict[str, Any]) -> "LogisticClassifier":
+        try:
+            m = cls(C=float(d["C"]))
+            m.classes_ = [str(c) for c in d["classes"]]
+            m.mu_, m.sd_ = _arr(d["mu"], "mu", 1), _arr(d["sd"], "sd", 1)
+            m.coef_, m.icpt_ = _arr(d["coef"], "coef", 2), _arr(d["intercept"], "intercept", 1)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(f"logistic model parameters incomplete ({exc})") from None
+        if m.coef_.shape != (len(m.classes_), m.mu_.size) or m.icpt_.size != len(m.classes_):
+            raise ModelFileError("logistic model: coefficients do not match classes/features")
+        return m
+
+
+ESTIMATORS = {"vibration": PairwiseVoting, "pnn": PNN, "svm": SVMClassifier, "logistic": LogisticClassifier}

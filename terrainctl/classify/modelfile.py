@@ -1,0 +1,81 @@
+"""Classifier model files: one versioned JSON document of plain data, never a pickle.
+
+Layout: {"schema": "terrainctl.classifier", "version": 1, "method": ..., "labels": [...],
+"features": {feature definition}, "tunables": {...}, "provenance": {...}, "params": {estimator
+parameters as lists of numbers}, "sha256": ...}. The checksum is the SHA-256 of the canonical
+JSON (sorted keys, no spaces) of everything but the checksum itself, so an edited or truncated
+file is refused instead of silently classifying with altered numbers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+from ..errors import ModelFileError
+from ..io.atomic import write_text_atomic
+
+SCHEMA = "terrainctl.classifier"
+VERSION = 1
+METHODS = ("vibration", "tic", "mcr", "svm")
+REQUIRED = ("schema", "version", "method", "labels", "features", "tunables", "provenance", "params", "sha256")
+
+
+def _canonical(doc: dict[str, Any]) -> bytes:
+    body = {k: v for k, v in doc.items() if k != "sha256"}
+    return json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False).encode("utf-8")
+
+
+def seal(doc: dict[str, Any]) -> dict[str, Any]:
+    out = {"schema": SCHEMA, "version": VERSION, **{k: v for k, v in doc.items() if k not in ("schema", "version", "sha256")}}
+    out["sha256"] = hashlib.sha256(_canonical(out)).hexdigest()
+    return out
+
+
+def save_model_doc(path: str | Path, doc: dict[str, Any]) -> dict[str, Any]:
+    sealed = seal(doc)
+    write_text_atomic(path, json.dumps(sealed, sort_keys=True, allow_nan=False) + "\n")
+    return sealed
+
+
+def validate_doc(doc: Any, where: str) -> dict[str, Any]:
+    if not isinstance(doc, dict):
+        raise ModelFileError(f"{where}: not a terrainctl classifier model (not a JSON object)")
+    if doc.get("schema") != SCHEMA:
+        raise ModelFileError(f"{where}: not a terrainctl classifier model (schema {doc.get('schema')!r})")
+    if doc.get("version") != VERSION:
+        raise ModelFileError(f"{where}: unsupported model version {doc.get('version')!r} (this terrainctl reads {VERSION})")
+    missing = [k for k in REQUIRED if k not in doc]
+    if missing:
+        raise ModelFileError(f"{where}: model file lacks {', '.join(missing)}")
+    if doc["method"] not in METHODS:
+        raise ModelFileError(f"{where}: unknown classifier method {doc['method']!r}")
+    try:
+        digest = hashlib.sha256(_canonical(doc)).hexdigest()
+    except (TypeError, ValueError) as exc:
+        raise ModelFileError(f"{where}: model content is not plain JSON data ({exc})") from None
+    if digest != doc["sha256"]:
+        raise ModelFileError(f"{where}: checksum mismatch: the model file was modified or damaged")
+    if not isinstance(doc["labels"], list) or not all(isinstance(x, str) for x in doc["labels"]):
+        raise ModelFileError(f"{where}: labels must be a list of strings")
+    for key in ("features", "tunables", "provenance", "params"):
+        if not isinstance(doc[key], dict):
+            raise ModelFileError(f"{where}: {key} must be an object")
+    return doc
+
+
+def load_model_doc(path: str | Path) -> dict[str, Any]:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ModelFileError(f"{p}: cannot read model file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ModelFileError(f"{p}: not a text (JSON) model file") from None
+    try:
+        doc = json.loads(text)
+    except ValueError as exc:
+        raise ModelFileError(f"{p}: not valid JSON ({exc})") from None
+    return validate_doc(doc, str(p))

@@ -1,0 +1,366 @@
+"""Logs -> segment features -> trained model -> per-segment labels, and leave-one-run-out
+evaluation. Methods:
+
+- ``vibration``: Brooks–Iagnemma pairwise-LDA voting on Welch log-PSD of fixed-duration segments.
+- ``svm``: scikit-learn RBF SVM on the same log-PSD features (the BorealTC baseline kind).
+- ``tic``: Terrain Input Classification: PNN on the spatial spectra of the left and right
+  virtual inputs (Eq 17), classified per side.
+- ``mcr``: MCR curve, noise and slip features (terrainctl.mcr.features) in the paper's rule
+  logic or a scikit-learn logistic regression.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .. import __version__
+from ..errors import ModelFileError, NotEnoughDataError, UsageError
+from ..log import Log
+from ..vibration.features import (PSDSpec, TICSpec, cut_segments, logpsd_from_psd, tic_segments,
+                                  virtual_input_features, welch_psd)
+from ..vibration.model import VehicleModel, load_vehicle_model, model_from_dict
+from .estimators import PNN, UNKNOWN, LogisticClassifier, PairwiseVoting, SVMClassifier
+from .evaluate import Evaluation, evaluate
+from .labels import segment_labels
+from .smoothing import smooth_probabilities
+
+METHODS = ("vibration", "tic", "mcr", "svm")
+
+
+@dataclass
+class SegmentFeatures:
+    """Features of one run's segments (both sides stacked for TIC)."""
+
+    run: str
+    start_s: np.ndarray
+    end_s: np.ndarray
+    side: list[str]
+    X: np.ndarray
+    y: list[str | None]
+    raw: Any = None  # method-specific cache (e.g. the unbinned PSD for tuning)
+
+    @property
+    def n(self) -> int:
+        return int(self.start_s.size)
+
+    def labelled(self) -> np.ndarray:
+        return np.array([v is not None for v in self.y], dtype=bool)
+
+
+@dataclass
+class TrainOptions:
+    method: str = "vibration"
+    label_from: str = "terrain"
+    segment_s: float = 1.0
+    channels: tuple[str, ...] = ("accel_z",)
+    band_hz: tuple[float, float] = (1.0, 50.0)
+    spacing_hz: float = 1.0
+    p: int | None = None
+    threshold: float = 1.0
+    tune: bool = False
+    svm_c: float = 10.0
+    sigma: float | None = None
+    vehicle_model: str | None = None
+    segment_m: float = 1.0
+    mcr_window_s: float = 10.0
+    mcr_classifier: str = "logistic"  # or "rules"
+    smooth: float | None = None       # p_stay of the transition model; None = off
+
+
+# ----------------------------------------------------------------------------- features
+def psd_spec(opts: TrainOptions) -> PSDSpec:
+    return PSDSpec(tuple(opts.channels), opts.segment_s, tuple(opts.band_hz), opts.spacing_hz)
+
+
+def psd_features(log: Log, spec: PSDSpec, label_from: str | None) -> SegmentFeatures:
+    seg = cut_segments(log, spec.channels, spec.segment_s, spec.rate_hz)
+    f, p = welch_psd(seg.data, seg.rate_hz, spec.nperseg)
+    X = logpsd_from_psd(f, p, spec.band_hz, spec.spacing_hz)
+    y = segment_labels(log, seg.start_s, seg.end_s, label_from) if label_from else [None] * seg.n
+    return SegmentFeatures(log.label, seg.start_s, seg.end_s, ["both"] * seg.n, X, y, raw=(f, p))
+
+
+def tic_features(log: Log, spec: TICSpec, vehicle: VehicleModel, label_from: str | None) -> SegmentFeatures:
+    seg = tic_segments(log, spec)
+    left, right = virtual_input_features(seg, spec, vehicle)
+    if label_from:
+        yl = segment_labels(log, seg.start_s, seg.end_s, label_from, side="left")
+        yr = segment_labels(log, seg.start_s, seg.end_s, label_from, side="right")
+    else:
+        yl = yr = [None] * seg.n
+    return SegmentFeatures(log.label, np.concatenate([seg.start_s, seg.start_s]),
+                           np.concatenate([seg.end_s, seg.end_s]),
+                           ["left"] * seg.n + ["right"] * seg.n, np.vstack([left, right]), list(yl) + list(yr))
+
+
+def _stack(feats: Sequence[SegmentFeatures]) -> tuple[np.ndarray, np.ndarray]:
+    X = [f.X[f.labelled()] for f in feats]
+    y = [np.array(f.y, dtype=object)[f.labelled()] for f in feats]
+    if not X or sum(len(a) for a in X) == 0:
+        raise NotEnoughDataError("no labelled segment to train on (check --label-from)")
+    return np.vstack(X), np.concatenate(y)
+
+
+# ----------------------------------------------------------------------------- model
+@dataclass
+class TrainedModel:
+    method: str
+    estimator: Any
+    features: dict[str, Any]
+    tunables: dict[str, Any]
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def labels(self) -> list[str]:
+        return list(self.estimator.classes_)
+
+    def to_doc(self) -> dict[str, Any]:
+        return {"method": self.method, "labels": self.labels, "features": self.features,
+                "tunables": self.tunables, "provenance": self.provenance,
+                "params": {"estimator": self.estimator.method, **self.estimator.get_params()}}
+
+    @staticmethod
+    def from_doc(doc: dict[str, Any]) -> "TrainedModel":
+        params = dict(doc["params"])
+        kind = params.pop("estimator", None)
+        table = {"vibration": PairwiseVoting, "pnn": PNN, "svm": SVMClassifier,
+                 "logistic": LogisticClassifier}
+        if kind == "mcr-rules":
+            from .mcr import MCRRules
+            est = MCRRules.from_params(params)
+        elif kind in table:
+            est = table[kind].from_params(params)
+        else:
+            raise ModelFileError(f"unknown estimator {kind!r} in model file")
+        if list(est.classes_) != list(doc["labels"]):
+            raise ModelFileError("model labels do not match the estimator's classes")
+        feats = doc["features"]
+        try:
+            if doc["method"] in ("vibration", "svm"):
+                PSDSpec.from_dict(feats)
+            elif doc["method"] == "tic":
+                TICSpec.from_dict(feats)
+                model_from_dict(feats["vehicle_model"], "vehicle_model")
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(f"model feature definition incomplete ({exc})") from None
+        return TrainedModel(doc["method"], est, feats, dict(doc["tunables"]), dict(doc["provenance"]))
+
+    # -- applying the model -----------------------------------------------------------
+    def segment_features(self, log: Log, label_from: str | None = None) -> SegmentFeatures:
+        return extract(log, self.method, self.features, label_from)
+
+    def predict_features(self, feats: SegmentFeatures) -> tuple[list[str], np.ndarray]:
+        """Labels and per-class scores, with the optional temporal smoothing per run and side."""
+        if feats.n == 0:
+            return [], np.zeros((0, len(self.labels)))
+        est = self.estimator
+        labels = est.predict(feats.X)
+        scores = est.scores(feats.X)
+        p_stay = self.tunables.get("smooth")
+        if p_stay:
+            labels = list(labels)
+            scores = np.array(scores, dtype=np.float64)
+            prob = est.probabilities(feats.X)
+            sides = np.array(feats.side)
+            for s in np.unique(sides):
+                idx = np.nonzero(sides == s)[0]
+                idx = idx[np.argsort(feats.start_s[idx])]
+                post = smooth_probabilities(prob[idx], float(p_stay))
+                for j, k in zip(idx, np.argmax(post, axis=1)):
+                    # The voting method keeps its caution: a weak smoothed majority stays unknown.
+                    conf_ok = self.method != "vibration" or post[list(idx).index(j), k] >= 0.6
+                    labels[j] = self.labels[k] if conf_ok else UNKNOWN
+                scores[idx] = post
+        return list(labels), np.asarray(scores)
+
+    def classify(self, log: Log, label_from: str | None = None) -> "Classification":
+        feats = self.segment_features(log, label_from)
+        labels, scores = self.predict_features(feats)
+        return Classification(feats, labels, scores, self.labels)
+
+
+@dataclass
+class Classification:
+    feats: SegmentFeatures
+    labels: list[str]
+    scores: np.ndarray
+    classes: list[str]
+
+    def segments(self) -> list[dict[str, Any]]:
+        f = self.feats
+        order = np.lexsort((np.array([{"left": 0, "right": 1}.get(s, 0) for s in f.side]), f.start_s))
+        out = []
+        for i in order:
+            out.append({"run": f.run, "start_s": float(f.start_s[i]), "end_s": float(f.end_s[i]),
+                        "label": self.labels[i], "side": f.side[i],
+                        "scores": {c: float(v) for c, v in zip(self.classes, self.scores[i])},
+                        "truth": f.y[i]})
+        return out
+
+
+def summary(labels: Sequence[str]) -> dict[str, float]:
+    if not labels:
+        return {}
+    names, counts = np.unique(np.asarray(labels, dtype=str), return_counts=True)
+    return {str(n): float(c) / len(labels) for n, c in zip(names, counts)}
+
+
+def extract(log: Log, method: str, features: dict[str, Any], label_from: str | None) -> SegmentFeatures:
+    if method in ("vibration", "svm"):
+        return psd_features(log, PSDSpec.from_dict(features), label_from)
+    if method == "tic":
+        vehicle = model_from_dict(features["vehicle_model"], "vehicle_model")
+        return tic_features(log, TICSpec.from_dict(features), vehicle, label_from)
+    if method == "mcr":
+        from .mcr import mcr_features
+        return mcr_features(log, float(features["window_s"]), label_from)
+    raise UsageError(f"--method must be one of {', '.join(METHODS)}")
+
+
+def feature_definition(opts: TrainOptions) -> dict[str, Any]:
+    if opts.method in ("vibration", "svm"):
+        return psd_spec(opts).to_dict()
+    if opts.method == "tic":
+        d = TICSpec(segment_m=opts.segment_m).to_dict()
+        d["vehicle_model"] = load_vehicle_model(opts.vehicle_model).to_dict()
+        return d
+    if opts.method == "mcr":
+        return {"kind": "mcr", "window_s": opts.mcr_window_s}
+    raise UsageError(f"--method must be one of {', '.join(METHODS)}")
+
+
+def make_estimator(opts: TrainOptions):
+    if opts.method == "vibration":
+        return PairwiseVoting(p=opts.p, threshold=opts.threshold)
+    if opts.method == "svm":
+        return SVMClassifier(C=opts.svm_c)
+    if opts.method == "tic":
+        return PNN(sigma=opts.sigma)
+    if opts.method == "mcr":
+        if opts.mcr_classifier == "rules":
+            from .mcr import MCRRules
+            return MCRRules()
+        return LogisticClassifier()
+    raise UsageError(f"--method must be one of {', '.join(METHODS)}")
+
+
+def tunables_of(opts: TrainOptions) -> dict[str, Any]:
+    t: dict[str, Any] = {"smooth": opts.smooth}
+    if opts.method == "vibration":
+        t.update(band_hz=list(opts.band_hz), spacing_hz=opts.spacing_hz, p=opts.p, threshold=opts.threshold)
+    elif opts.method == "svm":
+        t.update(C=opts.svm_c, band_hz=list(opts.band_hz), spacing_hz=opts.spacing_hz)
+    elif opts.method == "tic":
+        t.update(sigma=opts.sigma, segment_m=opts.segment_m)
+    elif opts.method == "mcr":
+        t.update(classifier=opts.mcr_classifier, window_s=opts.mcr_window_s)
+    return t
+
+
+def features_for(logs: Sequence[Log], opts: TrainOptions) -> list[SegmentFeatures]:
+    fdef = feature_definition(opts)
+    out = []
+    for log in logs:
+        try:
+            out.append(extract(log, opts.method, fdef, opts.label_from))
+        except NotEnoughDataError:
+            continue
+    if not out:
+        raise NotEnoughDataError("no run holds a full segment")
+    return out
+
+
+def fit_model(feats: Sequence[SegmentFeatures], opts: TrainOptions, provenance: dict | None = None) -> TrainedModel:
+    X, y = _stack(feats)
+    est = make_estimator(opts).fit(X, y)
+    tun = tunables_of(opts)
+    if opts.method == "tic":
+        tun["sigma"] = est.sigma_
+    if opts.method == "vibration":
+        tun["p"] = est.p_
+    return TrainedModel(opts.method, est, feature_definition(opts), tun, provenance or {})
+
+
+def train(logs: Sequence[Log], opts: TrainOptions) -> tuple[TrainedModel, list[SegmentFeatures], dict]:
+    t0 = time.perf_counter()
+    feats = features_for(logs, opts)
+    search = None
+    if opts.tune and opts.method == "vibration":
+        opts, search = tune_vibration(feats, opts)
+        feats = features_for(logs, opts)
+    prov = {"terrainctl": __version__, "runs": [f.run for f in feats],
+            "n_segments": int(sum(int(f.labelled().sum()) for f in feats)),
+            "label_from": opts.label_from}
+    model = fit_model(feats, opts, prov)
+    model.provenance["train_seconds"] = round(time.perf_counter() - t0, 3)
+    return model, feats, {"search": search} if search else {}
+
+
+# ----------------------------------------------------------------------------- evaluation
+def leave_one_run_out(feats: Sequence[SegmentFeatures], opts: TrainOptions) -> tuple[Evaluation, list[str], list[str]]:
+    """Hold out each run in turn, train on the others, classify the held-out run."""
+    if len(feats) < 2:
+        raise NotEnoughDataError("leave-one-run-out needs at least two runs")
+    actual: list[str] = []
+    predicted: list[str] = []
+    labels = sorted({v for f in feats for v in f.y if v is not None})
+    for i, held in enumerate(feats):
+        rest = [f for j, f in enumerate(feats) if j != i]
+        _, y = _stack(rest)
+        if len(set(y.tolist())) < 2 or not held.labelled().any():
+            continue
+        model = fit_model(rest, opts)
+        pred, _ = model.predict_features(held)
+        m = held.labelled()
+        actual += [held.y[k] for k in np.nonzero(m)[0]]
+        predicted += [pred[k] for k in np.nonzero(m)[0]]
+    if not actual:
+        raise NotEnoughDataError("leave-one-run-out found no fold with two terrains to train on")
+    return evaluate(actual, predicted, labels), actual, predicted
+
+
+def tune_score(ev: Evaluation) -> float:
+    """Search objective: correct minus twice wrong (a wrong label is worse than "unknown")."""
+    wrong = 1.0 - ev.accuracy - ev.unknown_rate
+    return ev.accuracy - 2.0 * wrong
+
+
+def tune_vibration(feats: Sequence[SegmentFeatures], opts: TrainOptions,
+                   grid: dict[str, Sequence] | None = None) -> tuple[TrainOptions, dict]:
+    """Leave-one-run-out search over band, spacing, p and threshold (shared by all pairs)."""
+    f0, _ = feats[0].raw
+    nyq = float(f0[-1])
+    grid = grid or {
+        "band_hz": [(1.0, nyq), (1.0, nyq / 2), (2.0, nyq), (0.5, nyq / 4)],
+        "spacing_hz": [1.0, 2.0, 4.0],
+        "p": [None, 5, 10, 15],
+        "threshold": [0.5, 1.0, 1.5],
+    }
+    results = []
+    best = None
+    for band, spacing, p in itertools.product(grid["band_hz"], grid["spacing_hz"], grid["p"]):
+        try:
+            binned = [replace(f, X=logpsd_from_psd(f.raw[0], f.raw[1], band, spacing)) for f in feats]
+        except UsageError:
+            continue
+        for thr in grid["threshold"]:
+            o = replace(opts, band_hz=tuple(band), spacing_hz=spacing, p=p, threshold=thr, tune=False)
+            try:
+                ev, _, _ = leave_one_run_out(binned, o)
+            except NotEnoughDataError:
+                continue
+            s = tune_score(ev)
+            results.append({"band_hz": list(band), "spacing_hz": spacing, "p": p, "threshold": thr,
+                            "accuracy": ev.accuracy, "unknown_rate": ev.unknown_rate, "score": s})
+            if best is None or s > best[0]:
+                best = (s, o)
+    if best is None:
+        raise NotEnoughDataError("tuning needs at least two runs with two terrains")
+    return best[1], {"objective": "accuracy - 2 * wrong_rate (leave-one-run-out)",
+                     "best": results[int(np.argmax([r["score"] for r in results]))],
+                     "n_candidates": len(results)}

@@ -1,0 +1,1 @@
+"""Simulators: known-answer robot and testbed logs with a JSON truth sidecar."""

@@ -1,0 +1,1 @@
+"""Vibration features: segments, Welch log-PSD, vehicle transfer-function models, virtual inputs."""

@@ -1,0 +1,200 @@
+"""Segments of vibration signals and their spectral features.
+
+Two feature kinds:
+- ``logpsd_features``: Welch PSD of each channel of a fixed-duration segment, log10-scaled,
+  restricted to a frequency band and averaged into bins of a chosen spacing (Brooks–Iagnemma
+  and the SVM baseline).
+- ``virtual_input_features``: the left and right virtual inputs of Eq 17 from vertical velocity
+  and roll rate, their PSD mapped to spatial frequency with the speed (S_n(n) = v S_t(n v)) and
+  interpolated in log-log onto a fixed spatial-frequency grid (Terrain Input Classification), so
+  that a model trained at one speed serves others.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+from scipy import signal
+
+from ..errors import NotEnoughDataError, UsageError
+from ..log import Log
+from .model import VehicleModel, virtual_input_spectra
+
+
+@dataclass
+class SegmentSet:
+    """Fixed windows of one run on a uniform time base: data[i, c, k] is channel c of segment i."""
+
+    run: str
+    channels: list[str]
+    rate_hz: float
+    start_s: np.ndarray
+    end_s: np.ndarray
+    data: np.ndarray
+    speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def n(self) -> int:
+        return int(self.start_s.size)
+
+
+def cut_segments(log: Log, channels: Sequence[str], segment_s: float, rate_hz: float | None = None,
+                 step_s: float | None = None, speed_channels: Sequence[str] = ("odom_speed", "cmd_speed")
+                 ) -> SegmentSet:
+    """Windows of ``segment_s`` every ``step_s`` (default: back to back) over the span all
+    ``channels`` cover; windows touching a gap (NaN after alignment) are dropped."""
+    if segment_s <= 0:
+        raise UsageError("segment duration must be positive")
+    channels = list(channels)
+    log.require(*channels)
+    if rate_hz is None:
+        rates = [log[c].rate_hz for c in channels]
+        rate_hz = float(np.nanmax(rates))
+        # Round to a clean rate (IMUs stamp with jitter: 99.7 Hz is a 100 Hz sensor).
+        rate_hz = float(np.round(rate_hz)) if rate_hz > 20 else rate_hz
+    optional = [c for c in speed_channels if log.has(c)]
+    df = log.aligned(channels, rate_hz=rate_hz, optional=optional[:1])
+    n_win = int(round(segment_s * rate_hz))
+    n_step = int(round((step_s or segment_s) * rate_hz))
+    if n_win < 8:
+        raise UsageError(f"segment of {segment_s} s holds fewer than 8 samples at {rate_hz:g} Hz")
+    vals = df[channels].to_numpy(dtype=np.float64).T  # (n_ch, n_t)
+    t = df["t"].to_numpy()
+    spd = df[optional[0]].to_numpy() if optional else np.full(t.size, np.nan)
+    starts = np.arange(0, t.size - n_win + 1, n_step)
+    if starts.size == 0:
+        raise NotEnoughDataError(f"{log.label}: shorter than one {segment_s:g}-s segment")
+    idx = starts[:, None] + np.arange(n_win)[None, :]
+    data = vals[:, idx].transpose(1, 0, 2)  # (n_seg, n_ch, n_win)
+    ok = np.all(np.isfinite(data), axis=(1, 2))
+    seg_speed = np.nanmean(np.abs(spd[idx]), axis=1) if optional else np.full(starts.size, np.nan)
+    return SegmentSet(log.label, channels, float(rate_hz), t[starts][ok], t[starts + n_win - 1][ok] + 1.0 / rate_hz,
+                      data[ok], seg_speed[ok])
+
+
+@dataclass(frozen=True)
+class PSDSpec:
+    """Definition of the log-PSD feature (stored in model files)."""
+
+    channels: tuple[str, ...] = ("accel_z",)
+    segment_s: float = 1.0
+    band_hz: tuple[float, float] = (1.0, 50.0)
+    spacing_hz: float = 1.0
+    nperseg: int | None = None  # samples per Welch window; default a quarter segment
+    rate_hz: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "logpsd", "channels": list(self.channels), "segment_s": self.segment_s,
+                "band_hz": list(self.band_hz), "spacing_hz": self.spacing_hz,
+                "nperseg": self.nperseg, "rate_hz": self.rate_hz}
+
+    @staticmethod
+    def from_dict(d: dict) -> "PSDSpec":
+        return PSDSpec(tuple(d["channels"]), float(d["segment_s"]), tuple(map(float, d["band_hz"])),
+                       float(d["spacing_hz"]), None if d.get("nperseg") is None else int(d["nperseg"]),
+                       None if d.get("rate_hz") is None else float(d["rate_hz"]))
+
+
+def welch_psd(data: np.ndarray, rate_hz: float, nperseg: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Welch PSD along the last axis (Hann, 50 % overlap, mean removed)."""
+    n = data.shape[-1]
+    nps = min(n, nperseg or max(16, n // 4 * 2))
+    f, p = signal.welch(data, fs=rate_hz, nperseg=nps, detrend="constant", axis=-1)
+    return f, p
+
+
+def band_bins(f: np.ndarray, band_hz: tuple[float, float], spacing_hz: float) -> list[np.ndarray]:
+    """Groups of Welch bins: consecutive bins inside the band, ``spacing_hz`` wide each."""
+    lo, hi = band_hz
+    inside = np.nonzero((f >= lo) & (f <= hi))[0]
+    if inside.size == 0:
+        raise UsageError(f"band {lo:g}-{hi:g} Hz holds no frequency bin (resolution {f[1] - f[0]:.3g} Hz)")
+    df = f[1] - f[0]
+    per = max(1, int(round(spacing_hz / df)))
+    return [inside[i:i + per] for i in range(0, inside.size - per + 1, per)] or [inside]
+
+
+def logpsd_from_psd(f: np.ndarray, p: np.ndarray, band_hz: tuple[float, float], spacing_hz: float) -> np.ndarray:
+    """(n_seg, n_ch, n_f) PSD -> (n_seg, n_ch * n_bins) log10 features."""
+    groups = band_bins(f, band_hz, spacing_hz)
+    binned = np.stack([p[..., g].mean(axis=-1) for g in groups], axis=-1)
+    return np.log10(np.maximum(binned, 1e-30)).reshape(p.shape[0], -1)
+
+
+def logpsd_features(seg: SegmentSet, spec: PSDSpec) -> np.ndarray:
+    f, p = welch_psd(seg.data, seg.rate_hz, spec.nperseg)
+    return logpsd_from_psd(f, p, spec.band_hz, spec.spacing_hz)
+
+
+@dataclass(frozen=True)
+class TICSpec:
+    """Definition of the virtual-input spatial-spectrum feature (stored in model files)."""
+
+    segment_m: float = 1.0       # travel per segment
+    window_m: float = 0.5        # travel per Welch window (sets the spatial resolution)
+    n_grid: tuple[float, float] = (3.0, 40.0)  # spatial band, cycles/m
+    n_points: int = 24
+    vertical: str = "vertical_velocity"
+    roll: str = "roll_rate"
+
+    def grid(self) -> np.ndarray:
+        return np.geomspace(self.n_grid[0], self.n_grid[1], self.n_points)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "tic", "segment_m": self.segment_m, "window_m": self.window_m,
+                "n_grid": list(self.n_grid), "n_points": self.n_points,
+                "vertical": self.vertical, "roll": self.roll}
+
+    @staticmethod
+    def from_dict(d: dict) -> "TICSpec":
+        return TICSpec(float(d["segment_m"]), float(d["window_m"]), tuple(map(float, d["n_grid"])),
+                       int(d["n_points"]), str(d["vertical"]), str(d["roll"]))
+
+
+def run_speed(log: Log) -> float:
+    for name in ("odom_speed", "cmd_speed"):
+        if log.has(name) and log[name].n:
+            v = float(np.nanmedian(np.abs(log[name].v.astype(np.float64))))
+            if v > 0:
+                return v
+    truth = log.meta.get("truth") or {}
+    if truth.get("speed_m_s"):
+        return float(truth["speed_m_s"])
+    raise NotEnoughDataError(f"{log.label}: no speed (odom_speed/cmd_speed) to map spectra to spatial frequency")
+
+
+def tic_segments(log: Log, spec: TICSpec) -> SegmentSet:
+    v = run_speed(log)
+    channel = spec.roll if log.has(spec.roll) else "gyro_x"
+    seg = cut_segments(log, [spec.vertical, channel], spec.segment_m / v)
+    seg.speed = np.where(np.isfinite(seg.speed) & (seg.speed > 0), seg.speed, v)
+    return seg
+
+
+def virtual_input_features(seg: SegmentSet, spec: TICSpec, model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
+    """(left, right) features, each (n_seg, n_points): log10 spatial PSD of the virtual inputs."""
+    fs = seg.rate_hz
+    n_grid = spec.grid()
+    lefts, rights = [], []
+    for i in range(seg.n):
+        v = float(seg.speed[i])
+        nps = int(min(seg.data.shape[-1], max(16, round(spec.window_m / v * fs))))
+        win = signal.get_window("hann", nps)
+        step = max(1, nps // 2)
+        x = seg.data[i]
+        starts = range(0, x.shape[-1] - nps + 1, step)
+        frames = np.stack([x[:, s:s + nps] for s in starts], axis=0)  # (n_fr, 2, nps)
+        frames = frames - frames.mean(axis=-1, keepdims=True)
+        spec_c = np.fft.rfft(frames * win, axis=-1)
+        f = np.fft.rfftfreq(nps, 1.0 / fs)[1:]  # DC carries no profile information (G(0) = 0)
+        xl, xr = virtual_input_spectra(model, f, spec_c[:, 0, 1:], spec_c[:, 1, 1:])
+        scale = 2.0 / (fs * np.sum(win ** 2))
+        pl = np.mean(np.abs(xl) ** 2, axis=0) * scale
+        pr = np.mean(np.abs(xr) ** 2, axis=0) * scale
+        log_n = np.log(f / v)
+        # S_n(n) = v S_t(n v): the temporal PSD of a profile traversed at speed v.
+        lefts.append(np.interp(np.log(n_grid), log_n, np.log10(np.maximum(pl * v, 1e-30))))
+        rights.append(np.interp(np.log(n_grid), log_n, np.log10(np.maximum(pr * v, 1e-30))))
+    return np.array(lefts).reshape(-1, n_grid.size), np.array(rights).reshape(-1, n_grid.size)
