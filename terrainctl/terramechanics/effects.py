@@ -10,7 +10,6 @@ already the sigma sin(theta) part of the Wong–Reece DP integral and must not b
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -173,4 +172,4 @@ __all__ = ["bearing_capacity_factors", "bulldozing_coefficients", "bulldozing_re
            "bulldozing_resistance_simple", "slip_sinkage_lyasko", "slip_sinkage_linear",
            "grouser_shear_radius", "grouser_ripple", "rate_shear_factor", "slip_velocity",
            "torque_constant", "motor_current", "motor_temperature", "wheel_dynamics_torque",
-           "EFFECT_NAMES", "math"]
+           "EFFECT_NAMES"]

@@ -1,0 +1,329 @@
+"""Full Wong–Reece estimator: bounded nonlinear least squares of the whole model.
+
+Each sample's measured entry angle theta1 = acos(1 - z/r) and slip i go into the Wong–Reece
+integrals (wong_reece.wheel_forces); the parameters are fitted so that the predicted W, T and,
+when measured, DP match the measurements:
+
+    min_p  sum_j [(W_j - W(p))/s_W]^2 + [(T_j - T(p))/s_T]^2 + [(DP_j - DP(p))/s_DP]^2
+
+p = (c, phi, k, n, K, c1, c2) with K = k_c/b + k_phi (one wheel width cannot separate k_c and
+k_phi). Each output is divided by its noise scale s (stage 1: 2 % of the output's RMS; stage 2:
+the stage-1 residual RMS of that output), so no output dominates by its units.
+
+Confidence intervals: the Gauss–Newton covariance (J^T J)^-1 of the normalised problem times
+the residual variance, inflated by the AR(1) variance factor (1 + rho)/(1 - rho) with rho the
+lag-1 autocorrelation of the normalised residuals (sensor noise on a testbed is coloured; the
+i.i.d. interval would be several times too narrow). 95 % normal intervals; phi, k and K are
+fitted in transformed coordinates and their intervals mapped back.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional, Sequence
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..errors import NotEnoughDataError, UsageError
+from .linearized import estimate_linearized
+from .soils import Wheel
+from .wong_reece import wheel_forces
+
+# name, unit in the report, lower, upper (in fit coordinates)
+PARAMS = ("c", "phi", "k", "n", "K", "c1", "c2")
+FIT_BOUNDS = {
+    "c": (0.0, 200.0),                           # kPa
+    "phi": (1.0, 60.0),                          # deg
+    "k": (np.log(5e-4), np.log(0.2)),            # ln m
+    "n": (0.05, 2.0),
+    "K": (np.log(1e4), np.log(1e9)),             # ln N/m^(n+2)
+    "c1": (0.05, 0.7),
+    "c2": (-0.3, 0.6),
+}
+Z95 = 1.959963984540054
+
+
+@dataclass(frozen=True)
+class WongReeceEstimate:
+    params: dict[str, float]          # SI: c Pa, phi rad, k m, n, K, c1, c2
+    ci: dict[str, tuple[float, float]]   # SI, 95 %
+    stderr: dict[str, float]          # SI (linearised through the transform)
+    correlation: dict[str, dict[str, float]]
+    fitted: tuple[str, ...]
+    outputs: tuple[str, ...]          # ("W", "T", "DP") or ("W", "T")
+    rmse: dict[str, float]            # per output, N or N*m
+    noise_scale: dict[str, float]
+    n_samples: int
+    condition_number: float           # of the normalised, column-scaled Jacobian
+    ar1_rho: float
+    variance_inflation: float
+    warnings: list[str] = field(default_factory=list)
+    success: bool = True
+    nfev: int = 0
+    start: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def c(self) -> float:
+        return self.params["c"]
+
+    @property
+    def phi(self) -> float:
+        return self.params["phi"]
+
+    def to_dict(self) -> dict[str, Any]:
+        def rep(name: str, v: float) -> float:
+            return v / 1e3 if name == "c" else float(np.degrees(v)) if name == "phi" else v
+        units = {"c": "kPa", "phi": "deg", "k": "m", "n": "-", "K": "N/m^(n+2)", "c1": "-", "c2": "-"}
+        return {
+            "estimator": "wong-reece",
+            "c_kpa": self.c / 1e3, "phi_deg": float(np.degrees(self.phi)),
+            "ci": {"c_kpa": [self.ci["c"][0] / 1e3, self.ci["c"][1] / 1e3],
+                   "phi_deg": [float(np.degrees(self.ci["phi"][0])), float(np.degrees(self.ci["phi"][1]))],
+                   **{k: list(v) for k, v in self.ci.items() if k not in ("c", "phi")}},
+            "params": {k: {"value": rep(k, v), "unit": units[k], "fitted": k in self.fitted,
+                           "stderr": rep(k, self.stderr[k]) if k in self.stderr else None}
+                       for k, v in self.params.items()},
+            "correlations": self.correlation,
+            "outputs": list(self.outputs), "rmse": self.rmse, "noise_scale": self.noise_scale,
+            "n_samples": self.n_samples, "condition_number": self.condition_number,
+            "ci_method": ("Gauss-Newton covariance of the noise-normalised fit, inflated by the "
+                          "AR(1) factor (1+rho)/(1-rho) of the residuals; 95 % normal"),
+            "ar1_rho": self.ar1_rho, "variance_inflation": self.variance_inflation,
+            "warnings": list(self.warnings), "success": self.success, "nfev": self.nfev,
+            "start": self.start,
+        }
+
+
+def _to_fit(name: str, v: float) -> float:
+    if name == "c":
+        return v / 1e3
+    if name == "phi":
+        return float(np.degrees(v))
+    if name in ("k", "K"):
+        return float(np.log(v))
+    return float(v)
+
+
+def _from_fit(name: str, u: Any) -> Any:
+    if name == "c":
+        return u * 1e3
+    if name == "phi":
+        return np.radians(u)
+    if name in ("k", "K"):
+        return np.exp(u)
+    return u
+
+
+def _lag1(x: np.ndarray, groups: np.ndarray) -> float:
+    """Lag-1 autocorrelation pooled over contiguous groups (runs, outputs)."""
+    num = den = 0.0
+    for g in np.unique(groups):
+        e = x[groups == g]
+        e = e - e.mean()
+        if e.size > 2:
+            num += float(e[1:] @ e[:-1])
+            den += float(e @ e)
+    return num / den if den > 0 else 0.0
+
+
+def estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: np.ndarray,
+                        wheel: Wheel, dp: Optional[np.ndarray] = None, *,
+                        fit: Optional[Sequence[str]] = None, fixed: Optional[dict[str, float]] = None,
+                        start: Optional[dict[str, float]] = None, groups: Optional[np.ndarray] = None,
+                        nodes: int = 8, max_nfev: int = 100) -> WongReeceEstimate:
+    """Fit the Wong–Reece parameters to per-sample W, T (and DP) at measured theta1, slip.
+
+    ``fit`` names the free parameters (default: all seven of PARAMS); ``fixed`` gives SI values
+    for the others (defaults k = 0.025 m, c1 = 0.43, c2 = 0.32 when not fitted)."""
+    W, T, th1, i = (np.asarray(a, dtype=np.float64) for a in (W, T, theta1, slip))
+    use_dp = dp is not None and np.all(np.isfinite(dp))
+    DP = np.asarray(dp, dtype=np.float64) if use_dp else None
+    n_s = W.size
+    if n_s < 10:
+        raise NotEnoughDataError(f"Wong-Reece estimator needs >= 10 valid samples, got {n_s}")
+    free = tuple(fit) if fit is not None else PARAMS
+    bad = [p for p in free if p not in PARAMS]
+    if bad:
+        raise UsageError(f"unknown Wong-Reece parameter(s) {', '.join(bad)}; known: {', '.join(PARAMS)}")
+    groups = np.zeros(n_s, dtype=int) if groups is None else np.unique(groups, return_inverse=True)[1]
+
+    # Start: c and phi from the linearized estimator (biased but the right size), the
+    # pressure-sinkage modulus from the load balance, the rest typical values.
+    base = {"k": 0.025, "n": 1.0, "c1": 0.4, "c2": 0.15}
+    try:
+        lin = estimate_linearized(W, T, th1, i, wheel.radius, wheel.width, shear_k=0.025)
+        base["c"] = float(np.clip(lin.c, 100.0, 50e3))
+        base["phi"] = float(np.clip(lin.phi, np.radians(5), np.radians(50)))
+    except Exception:  # noqa: BLE001 - a start value only; fall back to typical soil values
+        base["c"], base["phi"] = 1e3, np.radians(30)
+    base["K"] = 1e6
+    base.update(start or {})
+    base.update(fixed or {})
+    if "K" not in (start or {}) and "K" not in (fixed or {}):
+        w0, _, _ = wheel_forces(th1, i, _soil(base), wheel, base["c1"], base["c2"], nodes=nodes)
+        ratio = np.median(W / np.maximum(w0, 1e-9))
+        base["K"] = float(np.clip(base["K"] * ratio, 1e4, 1e9))
+        if "n" in free:
+            # W ~ K theta1^(2n+1) roughly: the slope of ln W on ln theta1 starts n.
+            slope = np.polyfit(np.log(th1), np.log(W), 1)[0]
+            base["n"] = float(np.clip((slope - 1.0) / 2.0, 0.1, 1.9))
+            w0, _, _ = wheel_forces(th1, i, _soil(base), wheel, base["c1"], base["c2"], nodes=nodes)
+            base["K"] = float(np.clip(base["K"] * np.median(W / np.maximum(w0, 1e-9)), 1e4, 1e9))
+
+    lo = np.array([FIT_BOUNDS[p][0] for p in free])
+    hi = np.array([FIT_BOUNDS[p][1] for p in free])
+    x0 = np.clip(np.array([_to_fit(p, base[p]) for p in free]), lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
+
+    def params_of(x: np.ndarray) -> dict[str, float]:
+        d = dict(base)
+        for p, u in zip(free, x):
+            d[p] = float(_from_fit(p, u))
+        return d
+
+    def predict(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        d = params_of(x)
+        return wheel_forces(th1, i, _soil(d), wheel, d["c1"], d["c2"], nodes=nodes)
+
+    def rms(a: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(a * a)))
+
+    # Stage A: measured theta1 as input, residuals in W, T, DP (cheap; a good start).
+    outs_a = ("W", "T", "DP") if use_dp else ("W", "T")
+    meas_a = {"W": W, "T": T, "DP": DP}
+    scales_a = {o: max(0.02 * rms(meas_a[o]), 1e-9) for o in outs_a}
+
+    def resid_a(x: np.ndarray) -> np.ndarray:
+        w, t, d = predict(x)
+        pred = {"W": w, "T": t, "DP": d}
+        return np.concatenate([(pred[o] - meas_a[o]) / scales_a[o] for o in outs_a])
+
+    sol = least_squares(resid_a, x0, bounds=(lo, hi), x_scale="jac", method="trf",
+                        max_nfev=max_nfev, ftol=1e-6, xtol=1e-6)
+    nfev = int(sol.nfev)
+
+    # Stage B: load-balanced. W is the accurate input; theta1 follows from the W balance and
+    # the sinkage becomes an output, so sinkage noise no longer enters T and DP predictions
+    # (at low sinkage it is the largest error source). theta1 comes from two chord-Newton
+    # steps in ln theta1 from the measured value, with each sample's slope d lnW / d ln theta1
+    # taken once at the stage-A solution.
+    z_meas = wheel.radius * (1.0 - np.cos(th1))
+    u_meas = np.log(th1)
+    d_a = params_of(sol.x)
+    h = 0.01
+    w_lo, _, _ = wheel_forces(th1, i, _soil(d_a), wheel, d_a["c1"], d_a["c2"], nodes=nodes)
+    w_hi, _, _ = wheel_forces(th1 * np.exp(h), i, _soil(d_a), wheel, d_a["c1"], d_a["c2"], nodes=nodes)
+    slope = np.clip((np.log(np.maximum(w_hi, 1e-300)) - np.log(np.maximum(w_lo, 1e-300))) / h, 0.3, 10.0)
+    ln_w = np.log(W)
+
+    def predict_balanced(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        d = params_of(x)
+        soil = _soil(d)
+        u = u_meas
+        for _ in range(2):
+            w_u, _, _ = wheel_forces(np.exp(u), i, soil, wheel, d["c1"], d["c2"], nodes=nodes)
+            u = u - np.clip((np.log(np.maximum(w_u, 1e-300)) - ln_w) / slope, -0.7, 0.7)
+        th = np.exp(u)
+        w_b, t_b, dp_b = wheel_forces(th, i, soil, wheel, d["c1"], d["c2"], nodes=nodes)
+        return wheel.radius * (1.0 - np.cos(th)), t_b, dp_b, w_b
+
+    outputs = ("z", "T", "DP") if use_dp else ("z", "T")
+    meas = {"z": z_meas, "T": T, "DP": DP}
+
+    def pred_b(x: np.ndarray) -> dict[str, np.ndarray]:
+        zb, tb, db, _ = predict_balanced(x)
+        return {"z": zb, "T": tb, "DP": db}
+
+    p0 = pred_b(sol.x)
+    scales = {o: max(rms(p0[o] - meas[o]), 1e-6 * max(rms(meas[o]), 1e-12)) for o in outputs}
+
+    def resid(x: np.ndarray) -> np.ndarray:
+        pred = pred_b(x)
+        return np.concatenate([(pred[o] - meas[o]) / scales[o] for o in outputs])
+
+    sol = least_squares(resid, sol.x, bounds=(lo, hi), x_scale="jac", method="trf",
+                        max_nfev=max_nfev, ftol=1e-6, xtol=1e-6)
+    nfev += int(sol.nfev)
+    p1 = pred_b(sol.x)
+    new_scales = {o: max(rms(p1[o] - meas[o]), 1e-6 * max(rms(meas[o]), 1e-12)) for o in outputs}
+    if any(abs(new_scales[o] / scales[o] - 1) > 0.2 for o in outputs):
+        scales = new_scales
+        sol = least_squares(resid, sol.x, bounds=(lo, hi), x_scale="jac", method="trf",
+                            max_nfev=max_nfev, ftol=1e-6, xtol=1e-6)
+        nfev += int(sol.nfev)
+
+    x = sol.x
+    r = sol.fun
+    J = sol.jac
+    n_res, n_p = J.shape
+    zb, tb, db, wb = predict_balanced(x)
+    pred = {"z": zb, "T": tb, "DP": db}
+    rmse = {o: rms(pred[o] - meas[o]) for o in outputs}
+    rmse["W_balance"] = rms(wb - W)
+    gid = np.concatenate([groups + k * (groups.max() + 1) for k in range(len(outputs))])
+    rho = float(np.clip(_lag1(r, gid), 0.0, 0.98))
+    inflation = (1 + rho) / (1 - rho)
+    s2 = float(r @ r) / max(n_res - n_p, 1)
+    col = np.sqrt(np.sum(J * J, axis=0))
+    col[col == 0] = 1.0
+    Js = J / col
+    cond = float(np.linalg.cond(Js))
+    try:
+        cov_s = np.linalg.pinv(Js.T @ Js)
+        cov = cov_s / np.outer(col, col) * s2 * inflation
+    except np.linalg.LinAlgError:
+        cov = np.full((n_p, n_p), np.nan)
+    sd_fit = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(sd_fit, sd_fit)
+    values = params_of(x)
+    ci: dict[str, tuple[float, float]] = {}
+    stderr: dict[str, float] = {}
+    for k, p in enumerate(free):
+        lo_u, hi_u = x[k] - Z95 * sd_fit[k], x[k] + Z95 * sd_fit[k]
+        a, b = float(_from_fit(p, lo_u)), float(_from_fit(p, hi_u))
+        ci[p] = (min(a, b), max(a, b))
+        deriv = {"c": 1e3, "phi": np.pi / 180, "k": values["k"], "K": values["K"]}.get(p, 1.0)
+        stderr[p] = float(abs(deriv) * sd_fit[k])
+    for p in PARAMS:
+        if p not in free:
+            ci[p] = (values[p], values[p])
+    correlation = {p: {q: float(corr[a, b]) for b, q in enumerate(free)} for a, p in enumerate(free)}
+
+    warnings: list[str] = []
+    for a, p in enumerate(free):
+        for b in range(a + 1, len(free)):
+            if np.isfinite(corr[a, b]) and abs(corr[a, b]) > 0.95:
+                warnings.append(f"{p} and {free[b]} trade off (correlation {corr[a, b]:+.2f}): "
+                                "the data barely separate them")
+        span = hi[a] - lo[a]
+        if x[a] - lo[a] < 1e-3 * span or hi[a] - x[a] < 1e-3 * span:
+            warnings.append(f"{p} is at its bound ({_report(p, values[p])}): an effect the model "
+                            "lacks, or a parameter the data do not identify")
+    if not use_dp and any(p in free for p in ("c1", "c2")):
+        warnings.append("no drawbar_pull: c1, c2 fitted from W and T only are poorly identified "
+                        "(DP predictions from this fit are unreliable)")
+    rel = stderr.get("c", 0.0) / max(values["c"], 1.0)
+    if "c" in free and rel > 0.5:
+        warnings.append(f"c is poorly determined (stderr {stderr['c'] / 1e3:.2g} kPa): "
+                        "vary slip and load more")
+    if cond > 1e6:
+        warnings.append(f"ill-conditioned fit (condition number {cond:.3g})")
+    return WongReeceEstimate(params=values, ci=ci, stderr=stderr, correlation=correlation,
+                             fitted=free, outputs=outputs, rmse=rmse, noise_scale=scales,
+                             n_samples=n_s, condition_number=cond, ar1_rho=rho,
+                             variance_inflation=inflation, warnings=warnings,
+                             success=bool(sol.success), nfev=nfev,
+                             start={p: float(base[p]) for p in PARAMS})
+
+
+def _report(name: str, v: float) -> str:
+    if name == "c":
+        return f"{v / 1e3:.3g} kPa"
+    if name == "phi":
+        return f"{np.degrees(v):.3g} deg"
+    return f"{v:.3g}"
+
+
+def _soil(d: dict[str, float]) -> dict[str, float]:
+    return {"n": d["n"], "K": d["K"], "c": d["c"], "phi": d["phi"], "k": d["k"]}
