@@ -188,8 +188,10 @@ def _peak(tp: np.ndarray, rp: np.ndarray, rs: np.ndarray, j: int, p: int,
     return float(tp[p]), float(rs[p])
 
 
-def _lobes(t: np.ndarray, r: np.ndarray, h: float, smooth_n: int, rest_s: float) -> list[_Lobe]:
+def _lobes(t: np.ndarray, r: np.ndarray, h: float, smooth_n: int, rest_s: float,
+           noise: float) -> list[_Lobe]:
     out: list[_Lobe] = []
+    floor_sd = noise / np.sqrt(smooth_n)
     for k, (a0, b0) in enumerate(_pieces(t)):
         tp, rp = t[a0:b0], r[a0:b0]
         if tp.size < 8:
@@ -209,13 +211,21 @@ def _lobes(t: np.ndarray, r: np.ndarray, h: float, smooth_n: int, rest_s: float)
             if nz.size == 0:
                 continue  # the piece begins mid-lobe: no zero crossing to start from
             j = search_lo + int(nz[-1])
-            t_zero = _zero_crossing(tp, rp, rs, j, a, sign)
-            p = j + int(np.argmax(sign * rs[j:b]))
-            complete = not (b == state.size and p >= b - 2)
-            t_peak, peak = _peak(tp, rp, rs, j, p, sign)
             before = np.flatnonzero(loud[:j])
             quiet_since = tp[before[-1]] if before.size else tp[0]
             after_rest = (tp[j] - quiet_since) >= rest_s
+            if after_rest:
+                # from rest the rate leaves zero tangentially: the onset is where it leaves
+                # the noise floor, not a random noise crossing somewhere in the quiet stretch
+                floor = np.flatnonzero(sign * rs[search_lo:a] <= 2.0 * floor_sd)
+                if floor.size:
+                    j = max(j, search_lo + int(floor[-1]))
+                t_zero = float(tp[j])
+            else:
+                t_zero = _zero_crossing(tp, rp, rs, j, a, sign)
+            p = j + int(np.argmax(sign * rs[j:b]))
+            complete = not (b == state.size and p >= b - 2)
+            t_peak, peak = _peak(tp, rp, rs, j, p, sign)
             out.append(_Lobe(sign, t_zero, max(t_peak, t_zero), peak, complete, after_rest, k))
     return out
 
@@ -230,7 +240,9 @@ def _command_crossings(ct: np.ndarray, cv: np.ndarray) -> tuple[np.ndarray, np.n
     flip = np.flatnonzero(np.diff(sv) != 0)
     t_last = ct[nzi[flip]]
     t_next = ct[nzi[flip + 1]]
-    return 0.5 * (t_last + t_next), sv[flip + 1]
+    # after a straight stretch the half cycle starts when the command leaves zero
+    cross = np.where(t_next - t_last > 0.5, t_next, 0.5 * (t_last + t_next))
+    return np.concatenate(([ct[nzi[0]]], cross)), np.concatenate(([sv[0]], sv[flip + 1]))
 
 
 def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | None = None,
@@ -255,7 +267,7 @@ def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | N
     smooth_n = max(1, int(round(smooth_s * fs)) | 1)
     amp = float(np.percentile(np.abs(r), 99))
     h = max(5.0 * noise / np.sqrt(smooth_n), MIN_TURN_RATE, 0.08 * amp)
-    lobes = _lobes(t, r, h, smooth_n, rest_s)
+    lobes = _lobes(t, r, h, smooth_n, rest_s, noise)
 
     full = [lb for lb in lobes if lb.complete]
     ref = float(np.percentile([abs(lb.peak) for lb in full], 90)) if full else 0.0
