@@ -43,7 +43,11 @@ def unlabelled_axes(fig: Figure) -> list[str]:
         if not ax.get_visible() or not ax.axison:
             continue
         cat = getattr(ax, _CATEGORICAL_ATTR, set())
-        for which, label in (("x", ax.get_xlabel()), ("y", ax.get_ylabel())):
+        pairs = [("x", ax.get_xlabel()), ("y", ax.get_ylabel())]
+        cbar = getattr(ax, "_colorbar", None)
+        if cbar is not None:  # a colour bar has one labelled axis: along its length
+            pairs = [pairs[1] if cbar.orientation == "vertical" else pairs[0]]
+        for which, label in pairs:
             if not label.strip():
                 problems.append(f"axes {i}: no {which} label")
             elif which not in cat and not _UNIT_RE.search(label):
