@@ -91,6 +91,8 @@ def slip_profile(n: int, slip_min: float, slip_max: float, sweep: str, steps: in
 def _effect_params(effects: Sequence[tuple[str, dict[str, float]]]) -> dict[str, dict[str, float]]:
     out: dict[str, dict[str, float]] = {}
     for name, params in effects or ():
+        if name == "noise":
+            continue
         if name not in EFFECT_DEFAULTS:
             raise UsageError(f"unknown testbed effect {name!r}; choose from {', '.join(EFFECT_DEFAULTS)}")
         unknown = set(params) - set(EFFECT_DEFAULTS[name])
@@ -137,6 +139,12 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
     if not (wheel_radius > 0 and wheel_width > 0 and carriage_speed > 0):
         raise UsageError("wheel radius, width and carriage speed must be positive")
     eff = _effect_params(effects)
+    for name, params in effects or ():
+        # Sensor effect: scale every sensor's noise (0 = noise-free signals).
+        if name == "noise":
+            if set(params) - {"level"} or params.get("level", 1.0) < 0:
+                raise UsageError("effect noise takes level=K (K >= 0)")
+            noise_scale = noise_scale * float(params.get("level", 1.0))
     sd = dict(DEFAULT_NOISE)
     sd.update(noise or {})
     sd = {k: v * noise_scale for k, v in sd.items()}
@@ -234,6 +242,7 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
         "rate_hz": float(rate_hz),
         "slip_range": [lo, hi], "sweep": sweep,
         "effects": [{"name": k, "params": v} for k, v in eff.items()],
+        "noise_scale": float(noise_scale),
         "noise": {"sd": sd, "model": "AR(1)", "correlation_time_s": NOISE_CORRELATION_S, "rho": rho,
                   "load_variation": load_variation},
         "current_to_torque": {"kt": drive["kt"], "i0": drive["i0"],
