@@ -22,6 +22,7 @@ def report_cmd(
     classifier: Optional[Path] = typer.Option(None, "--classifier", help="Model file from `terrainctl train`: adds the classification section."),
     diagnose: Optional[list[str]] = typer.Option(None, "--diagnose", help="Add the diagnose section for this model: mcr | soil | drawbar (repeatable)."),
     with_effects: Optional[list[str]] = typer.Option(None, "--with", help="Diagnose: add this effect and show before/after (repeatable)."),
+    calibration: Optional[Path] = typer.Option(None, "--calibration", help="Drawbar K1..K3 file (from `fit --model drawbar --calibrate`); default: calibrate on these logs, in-sample."),
     markdown: Optional[Path] = typer.Option(None, "--markdown", help="Also write DIR/report.md and DIR/img/*.png."),
     title: str = typer.Option("", "--title", help="Report title (default: from the run names)."),
     wheel_radius: Optional[float] = typer.Option(None, "--wheel-radius", help="Wheel radius r (m) for soil/drawbar; default from the profile/sidecar."),
@@ -38,7 +39,8 @@ def report_cmd(
         raise UsageError(f"{output}: the report must end in .html")
     opts = ReportOptions(models=tuple(model) if model else None, classifier=classifier,
                          diagnose_models=tuple(diagnose or ()), with_effects=tuple(with_effects or ()),
-                         title=title, wheel_radius=wheel_radius, wheel_width=wheel_width)
+                         title=title, wheel_radius=wheel_radius, wheel_width=wheel_width,
+                         calibration=calibration)
     validate(opts)
     runs = load_runs(logs, profile, msg_dir)
     report = build_report(runs, opts)

@@ -48,6 +48,7 @@ class ReportOptions:
     title: str = ""
     wheel_radius: float | None = None
     wheel_width: float | None = None
+    calibration: Path | None = None   # drawbar K1..K3 file from `fit --model drawbar --calibrate`
     extra: dict = field(default_factory=dict)
 
 
@@ -63,8 +64,9 @@ def validate(opts: ReportOptions) -> None:
         raise UsageError(f"--diagnose {bad[0]!r}: choose from mcr, soil, drawbar")
     if opts.with_effects and not opts.diagnose_models:
         raise UsageError("--with needs --diagnose MODEL")
-    if opts.classifier is not None and not Path(opts.classifier).is_file():
-        raise UsageError(f"--classifier {opts.classifier}: no such file")
+    for name, path in (("--classifier", opts.classifier), ("--calibration", opts.calibration)):
+        if path is not None and not Path(path).is_file():
+            raise UsageError(f"{name} {path}: no such file")
 
 
 def _wanted(kind: str, opts: ReportOptions) -> tuple[bool, bool]:
