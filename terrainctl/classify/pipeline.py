@@ -218,7 +218,11 @@ def extract(log: Log, method: str, features: dict[str, Any], label_from: str | N
         return tic_features(log, TICSpec.from_dict(features), vehicle, label_from)
     if method == "mcr":
         from .mcr import mcr_features
-        return mcr_features(log, float(features["window_s"]), label_from)
+        feats = mcr_features(log, float(features["window_s"]), label_from)
+        want = features.get("columns")
+        if want is not None and list(feats.raw) != list(want):
+            raise UsageError(f"{log.label}: MCR features {feats.raw} differ from the model's {want}")
+        return feats
     raise UsageError(f"--method must be one of {', '.join(METHODS)}")
 
 
@@ -277,13 +281,21 @@ def features_for(logs: Sequence[Log], opts: TrainOptions) -> list[SegmentFeature
 
 def fit_model(feats: Sequence[SegmentFeatures], opts: TrainOptions, provenance: dict | None = None) -> TrainedModel:
     X, y = _stack(feats)
-    est = make_estimator(opts).fit(X, y)
+    est = make_estimator(opts)
+    fdef = feature_definition(opts)
+    if opts.method == "mcr":
+        fdef["columns"] = list(feats[0].raw or [])
+        if any(list(f.raw or []) != fdef["columns"] for f in feats):
+            raise NotEnoughDataError("MCR feature columns differ between runs")
+        if hasattr(est, "columns"):
+            est.columns = fdef["columns"]
+    est = est.fit(X, y)
     tun = tunables_of(opts)
     if opts.method == "tic":
         tun["sigma"] = est.sigma_
     if opts.method == "vibration":
         tun["p"] = est.p_
-    return TrainedModel(opts.method, est, feature_definition(opts), tun, provenance or {})
+    return TrainedModel(opts.method, est, fdef, tun, provenance or {})
 
 
 def train(logs: Sequence[Log], opts: TrainOptions) -> tuple[TrainedModel, list[SegmentFeatures], dict]:
