@@ -101,13 +101,13 @@ class TerrainParams:
 
 # Pavement and grass differ clearly; dirt, gravel and sand overlap (paper, Fig 13); gravel's
 # current noise is ~2x sand/dirt and dirt is the quietest (Figs 14-15); sand slips at all
-# command frequencies, the others skid below ~0.5-0.9 Hz and slip above (Fig 16).
+# command frequencies, the others skid below ~0.9-1.1 Hz and slip above (Fig 16).
 TERRAINS: dict[str, TerrainParams] = {
-    "pavement": TerrainParams("pavement", 0.60, 2.60, 0.30, 0.080, 0.100, 0.130, 0.25),
-    "wet_pavement": TerrainParams("wet_pavement", 0.55, 2.00, 0.22, 0.080, 0.060, 0.120, 0.25),
-    "grass": TerrainParams("grass", 0.90, 1.40, 0.38, 0.100, 0.120, 0.140, 0.80),
-    "dirt": TerrainParams("dirt", 0.80, 2.00, 0.28, 0.065, 0.100, 0.120, 0.55),
-    "gravel": TerrainParams("gravel", 0.85, 2.10, 0.30, 0.140, 0.120, 0.130, 1.60),
+    "pavement": TerrainParams("pavement", 0.60, 2.60, 0.30, 0.080, 0.160, 0.160, 0.25),
+    "wet_pavement": TerrainParams("wet_pavement", 0.55, 2.00, 0.22, 0.080, 0.130, 0.150, 0.25),
+    "grass": TerrainParams("grass", 0.90, 1.40, 0.38, 0.100, 0.180, 0.170, 0.80),
+    "dirt": TerrainParams("dirt", 0.80, 2.00, 0.28, 0.065, 0.150, 0.150, 0.55),
+    "gravel": TerrainParams("gravel", 0.85, 2.10, 0.30, 0.140, 0.170, 0.160, 1.60),
     "sand": TerrainParams("sand", 1.00, 1.90, 0.26, 0.070, -0.050, 0.040, 0.70),
 }
 TERRAIN_ALIASES = {"wet-pavement": "wet_pavement", "asphalt": "pavement", "loose_sand": "sand",

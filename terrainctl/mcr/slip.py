@@ -1,0 +1,109 @@
+"""Slip feature: w_diff = w_gyro - w_odo at the rate peaks vs command frequency (Eq 8).
+
+Reported ``omega_diff`` is signed by the turn direction, sign(w) (w_gyro - w_odo), so that for
+left and right turns alike > 0 means the encoders registered less rotation than the gyro (skid)
+and < 0 means they registered more (slip), the reading of the paper's Fig 16.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from ..log import Channel, Log, resample
+from ..segment import SegmentResult
+
+
+@dataclass(frozen=True)
+class SlipPoint:
+    t: float
+    frequency_hz: float
+    omega_diff: float    # rad/s, signed by turn direction (> 0 skid, < 0 slip)
+    direction: str
+    peak_rate: float
+    segment: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def track_width(log: Log) -> float | None:
+    for src in (log.meta.get("geometry") or {}, (log.meta.get("truth") or {}).get("geometry") or {}):
+        tw = src.get("track_width")
+        if tw:
+            return float(tw)
+    return None
+
+
+def odometry_rate(log: Log) -> Channel | None:
+    """w_odo: odom_yaw_rate, else (v_r - v_l) / track_width from the wheel speeds."""
+    if log.has("odom_yaw_rate"):
+        return log.channels["odom_yaw_rate"]
+    b = track_width(log)
+    if b and log.has("wheel_speed_l", "wheel_speed_r"):
+        lc = log.channels["wheel_speed_l"]
+        vr = resample(log.channels["wheel_speed_r"], lc.t)
+        return Channel("odom_yaw_rate", "rad/s", lc.t, (vr - lc.v) / b, "wheel speeds / track_width")
+    return None
+
+
+def slip_at_peaks(log: Log, seg: SegmentResult, window_s: float = 0.05) -> list[SlipPoint]:
+    """One point per kept rise segment: rates averaged over +-window_s around the peak."""
+    odo = odometry_rate(log)
+    if odo is None or seg.kind != "rise":
+        return []
+    out: list[SlipPoint] = []
+    ok = np.isfinite(odo.v)
+    ot, ov = odo.t[ok], odo.v[ok]
+    if ot.size < 2:
+        return []
+    gap = 5.0 * float(np.median(np.diff(ot)))
+    for s in seg.kept():
+        tp = s.end_s
+        g0, g1 = np.searchsorted(seg.t, [tp - window_s, tp + window_s])
+        if g1 <= g0:
+            continue
+        wg = float(np.mean(seg.rate[g0:g1]))
+        o0, o1 = np.searchsorted(ot, [tp - window_s, tp + window_s])
+        if o1 > o0:
+            wo = float(np.mean(ov[o0:o1]))
+        else:
+            j = int(np.searchsorted(ot, tp))
+            if j == 0 or j >= ot.size or ot[j] - ot[j - 1] > gap:
+                continue
+            wo = float(np.interp(tp, ot, ov))
+        sign = 1.0 if s.peak_rate >= 0 else -1.0
+        out.append(SlipPoint(tp, s.frequency_hz, sign * (wg - wo), s.direction, s.peak_rate, s.index))
+    return out
+
+
+def slip_summary(points: list[SlipPoint]) -> dict[str, float]:
+    """Mean omega_diff in the lowest and highest third of the command-frequency range.
+
+    The sand signature (Fig 16) is slip (< 0) in both; other terrains skid (> 0) at low
+    frequency. Bands are relative to the log's own range so VFR logs with other period
+    schedules stay comparable. Without frequencies (field logs) only the overall mean is set.
+    """
+    nan = float("nan")
+    out = {"slip_mean": nan, "slip_low_freq": nan, "slip_high_freq": nan,
+           "slip_sign_low": nan, "slip_sign_high": nan, "sand_signature": nan,
+           "slip_f_low_max": nan, "slip_f_high_min": nan}
+    if not points:
+        return out
+    d = np.array([p.omega_diff for p in points])
+    f = np.array([p.frequency_hz for p in points])
+    out["slip_mean"] = float(np.mean(d))
+    fin = np.isfinite(f)
+    if fin.sum() >= 3 and np.ptp(f[fin]) > 0:
+        lo_max = float(np.min(f[fin]) + np.ptp(f[fin]) / 3.0)
+        hi_min = float(np.max(f[fin]) - np.ptp(f[fin]) / 3.0)
+        low, high = d[fin & (f <= lo_max)], d[fin & (f >= hi_min)]
+        if low.size and high.size:
+            out.update(slip_low_freq=float(np.mean(low)), slip_high_freq=float(np.mean(high)),
+                       slip_f_low_max=lo_max, slip_f_high_min=hi_min)
+            out["slip_sign_low"] = float(np.sign(out["slip_low_freq"]))
+            out["slip_sign_high"] = float(np.sign(out["slip_high_freq"]))
+            out["sand_signature"] = float(out["slip_low_freq"] < 0 and out["slip_high_freq"] < 0)
+    return out
