@@ -65,7 +65,12 @@ def render(fig: Figure, name: str, caption: str, alt: str = "") -> FigureBlock:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
     return FigureBlock(name=safe_name(name), caption=caption.strip(), png=buf.getvalue(),
-                       alt=alt or caption.split(".")[0])
+                       alt=alt or _short(caption))
+
+
+def _short(text: str, limit: int = 140) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 1].rsplit(" ", 1)[0] + "…"
 
 
 def safe_name(name: str) -> str:
