@@ -477,7 +477,7 @@ class _TopicData:
         for i, off in enumerate(offsets):
             if off is None:
                 self.missing[i] += t.size
-                self.vals[i].append(np.full(t.shape, np.nan))
+                self.vals[i].append(int(t.size))  # absent: materialised only if needed
             else:
                 self.vals[i].append(column(block, *off))
 
@@ -644,44 +644,60 @@ def _read_sources(paths: list[Path], fmts: list[str], sources: list[_Source],
             dt = dt[dt > 0]
             if dt.size:
                 measured_rate[topic] = 1e9 / float(np.median(dt))
+        t_s = _ns_to_s(t_sorted)
+        t_s.flags.writeable = False  # shared by the topic's channels
         for i, s in enumerate(d.sels):
-            v = np.concatenate(d.vals[i])[order]
+            chunks, d.vals[i] = d.vals[i], []
+            if all(isinstance(c, int) for c in chunks):
+                continue
+            v = np.concatenate([np.full(c, np.nan) if isinstance(c, int) else c
+                                for c in chunks])[order]
+            del chunks
             ok = (np.array([x is not None for x in v], dtype=bool) if d.labels[i]
                   else np.isfinite(v))
-            results[(s.mapping.channel, s.topic, str(s.path))] = (t_sorted, v, ok, d.missing[i],
-                                                                  d.labels[i])
+            results[(s.mapping.channel, s.topic, str(s.path))] = (t_sorted, t_s, v, ok,
+                                                                  d.missing[i], d.labels[i])
+        d.t_log, d.t_hdr = [], []
 
     # Per channel, the first candidate (profile order) that yields data wins.
     for s in sels:
         ch = s.mapping.channel
         if ch in log.channels:
             continue
-        res = results.get((ch, s.topic, str(s.path)))
-        if res is None or not res[2].any():
+        key = (ch, s.topic, str(s.path))
+        res = results.get(key)
+        if res is None or not res[3].any():
             continue
-        t_ns, v, ok, missing, is_label = res
+        del results[key]
+        t_ns, t_s, v, ok, missing, is_label = res
         nnan = int((~ok).sum()) - min(missing, int((~ok).sum()))
         if nnan and not is_label:
             log.warnings.append(f"channel {ch}: {nnan} NaN value(s) in {s.topic}.{s.path} dropped")
         # A channel needs strictly increasing stamps: keep the first of repeated ones.
-        t_ok = t_ns[ok]
+        t_ok = t_ns[ok] if not ok.all() else t_ns
         first = np.ones(t_ok.size, dtype=bool)
         first[1:] = np.diff(t_ok) > 0
+        del t_ok
         if not first.all():
             log.warnings.append(f"channel {ch}: {int((~first).sum())} sample(s) with a repeated "
                                 f"time stamp on {s.topic} dropped")
             idx = np.nonzero(ok)[0][~first]
             ok = ok.copy()
             ok[idx] = False
-        t_s = _ns_to_s(t_ns)
         unit = profile.unit_of(ch)
         src = f"{s.topic}.{s.path}"
+        full = bool(ok.all())
+        t_ch = t_s if full else t_s[ok]
+        v_ch = v if full else v[ok]
+        del v
         if is_label:
-            log.add(ch, t_s[ok], v[ok], unit="", source=src)
+            log.add(ch, t_ch, v_ch, unit="", source=src)
         else:
             fct, off = s.mapping.factor_offset(unit)
-            vals = v[ok] * fct + off if (fct != 1.0 or off != 0.0) else v[ok]
-            log.add(ch, t_s[ok], vals, unit=unit, source=src)
+            if fct != 1.0 or off != 0.0:
+                v_ch = v_ch * fct + off
+            log.add(ch, t_ch, v_ch, unit=unit, source=src)
+    results.clear()
     unmet: dict[str, list[str]] = {}
     for s in sels:
         if s.mapping.channel not in log.channels:
