@@ -1,0 +1,366 @@
+"""Fit, compare, screen, select: the diagnosis loop on one model adapter and its dataset.
+
+Held-out figures are by whole run (or by time block with gaps for long single runs). Fold fits
+are one bounded Gauss-Newton step from the full-data optimum (exact for the linearized problem,
+with the held-out prediction evaluated on the nonlinear model), which makes leave-one-run-out
+affordable for every candidate; ``exact_cv=True`` refits each fold in full instead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from .effects import Effect
+from .model import Composite, Dataset, FitResult, ModelAdapter, fit, jacobian_fd, stack_targets
+from .stats import andrews_bandwidth, hac_meat, holm, run_slices, score_test
+
+ALPHA = 0.05
+MIN_GAIN = 0.01          # held-out MSE gain needed (1 %)
+FOLD_SHARE = 0.75        # ... and better in at least this share of folds (6 of 8)
+BIC_GATE = -10.0         # secondary gate
+CANDIDATE_NFEV = 60      # candidates start one Gauss-Newton step from their optimum
+
+
+# ------------------------------------------------------------------------------ metrics
+
+@dataclass
+class Metrics:
+    fit_percent: float
+    rmse: float
+    bias: float
+    heldout_fit_percent: float
+    heldout_rmse: float
+    heldout_bias: float
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def fit_percent(y: np.ndarray, yhat: np.ndarray) -> float:
+    den = float(np.linalg.norm(y - y.mean()))
+    return float(100.0 * (1.0 - np.linalg.norm(y - yhat) / den)) if den > 0 else float("nan")
+
+
+def metrics(y: np.ndarray, yhat: np.ndarray, y_cv: np.ndarray) -> Metrics:
+    ok = np.isfinite(y_cv)
+    return Metrics(fit_percent(y, yhat), float(np.sqrt(np.mean((y - yhat) ** 2))),
+                   float(np.mean(yhat - y)),
+                   fit_percent(y[ok], y_cv[ok]) if ok.any() else float("nan"),
+                   float(np.sqrt(np.mean((y[ok] - y_cv[ok]) ** 2))) if ok.any() else float("nan"),
+                   float(np.mean(y_cv[ok] - y[ok])) if ok.any() else float("nan"))
+
+
+# ------------------------------------------------------------------------------ fitted state
+
+@dataclass
+class CV:
+    sse: np.ndarray                 # weighted stacked SSE per fold
+    pred: dict[str, np.ndarray]     # held-out predictions per output (physical units)
+
+
+@dataclass
+class State:
+    comp: Composite
+    fit: FitResult
+    weights: dict[str, float]
+    pred: dict[str, np.ndarray]
+    resid: np.ndarray               # weighted stacked (measured - model)
+    cv: CV
+    cov: np.ndarray                 # HAC sandwich covariance of the parameters
+    metrics: dict[str, Metrics]     # per output
+
+    @property
+    def names(self) -> list[str]:
+        return self.comp.names
+
+    def params(self) -> dict[str, float]:
+        return self.fit.params()
+
+    def stderr(self) -> dict[str, float]:
+        d = np.sqrt(np.clip(np.diag(self.cov), 0, None))
+        return {n: float(s) for n, s in zip(self.names, d)}
+
+    def effect_params(self, effect: Effect) -> dict[str, float]:
+        p = self.params()
+        return {k: p[f"{effect.name}.{k}"] for k in effect.parameters}
+
+
+def output_weights(adapter: ModelAdapter, ds: Dataset, effects: Sequence[Effect] = (),
+                   x0: dict[str, float] | None = None) -> tuple[dict[str, float], FitResult]:
+    """Weights 1/RMS per output from a first fit, so each output counts by its own noise."""
+    comp = Composite(adapter, effects)
+    allrows = np.arange(ds.n)
+    w = {}
+    for o in ds.outputs:
+        y = ds.y(o)
+        s = float(np.std(np.diff(y))) / math.sqrt(2) if y.size > 2 else float(np.std(y))
+        w[o] = 1.0 / max(s, float(np.std(y)) * 1e-3, 1e-12)
+    res = fit(comp, ds, allrows, w, comp.start(x0 if x0 is not None else adapter.initial(ds)))
+    pred = comp.predict(res.x, ds.frame)
+    w = {o: 1.0 / max(float(np.sqrt(np.mean((ds.y(o) - pred[o]) ** 2))), 1e-12) for o in ds.outputs}
+    return w, res
+
+
+def build_state(adapter: ModelAdapter, ds: Dataset, effects: Sequence[Effect],
+                weights: dict[str, float], x0: np.ndarray | None = None,
+                exact_cv: bool = False, max_nfev: int = 200) -> State:
+    comp = Composite(adapter, effects)
+    allrows = np.arange(ds.n)
+    if x0 is None:
+        x0 = comp.start(adapter.initial(ds))
+    res = fit(comp, ds, allrows, weights, x0, max_nfev=max_nfev)
+    pred = comp.predict(res.x, ds.frame)
+    y = stack_targets(ds, allrows, weights)
+    r = y - np.concatenate([pred[o] * weights[o] for o in ds.outputs])
+    cv = cross_validate(comp, res, ds, weights, exact=exact_cv)
+    cov = sandwich(res.jac, r, len(ds.outputs), ds.run_codes, comp.scale)
+    mets = {o: metrics(ds.y(o), pred[o], cv.pred[o]) for o in ds.outputs}
+    return State(comp, res, weights, pred, r, cv, cov, mets)
+
+
+def _stack_rows(idx: np.ndarray, n: int, n_out: int) -> np.ndarray:
+    return np.concatenate([idx + k * n for k in range(n_out)])
+
+
+def cross_validate(comp: Composite, res: FitResult, ds: Dataset, weights: dict[str, float],
+                   exact: bool = False) -> CV:
+    n, n_out = ds.n, len(ds.outputs)
+    allrows = np.arange(n)
+    y = stack_targets(ds, allrows, weights)
+    f = comp.stacked(res.x, ds.frame, weights)
+    r = y - f
+    Js = res.jac * comp.scale[None, :]
+    lb = (comp.lower - res.x) / comp.scale
+    ub = (comp.upper - res.x) / comp.scale
+    sse = np.zeros(len(ds.folds))
+    pred = {o: np.full(n, np.nan) for o in ds.outputs}
+    for k, (train, test) in enumerate(ds.folds):
+        if exact:
+            xk = fit(comp, ds, train, weights, res.x).x
+        else:
+            rows = _stack_rows(train, n, n_out)
+            sol = lsq_linear(Js[rows], r[rows], bounds=(np.minimum(lb, 0), np.maximum(ub, 0)),
+                             method="trf", lsmr_tol="auto", max_iter=200)
+            xk = np.clip(res.x + sol.x * comp.scale, comp.lower, comp.upper)
+        pk = comp.predict(xk, ds.frame.iloc[test])
+        e = np.concatenate([(ds.y(o)[test] - pk[o]) * weights[o] for o in ds.outputs])
+        sse[k] = float(e @ e)
+        for o in ds.outputs:
+            pred[o][test] = pk[o]
+    return CV(sse, pred)
+
+
+def sandwich(jac: np.ndarray, r: np.ndarray, n_out: int, runs: np.ndarray,
+             scale: np.ndarray) -> np.ndarray:
+    """HAC sandwich covariance (J'J)^-1 M (J'J)^-1 with per-sample scores summed over outputs."""
+    Js = jac * scale[None, :]
+    n = r.size // n_out
+    A = Js.T @ Js
+    U = (Js * r[:, None]).reshape(n_out, n, -1).sum(axis=0)
+    L = andrews_bandwidth(r.reshape(n_out, n).sum(axis=0), runs)
+    M = hac_meat(U, runs, L)
+    Ainv = np.linalg.pinv(A, rcond=1e-12)
+    C = Ainv @ M @ Ainv
+    return C * np.outer(scale, scale)
+
+
+# ------------------------------------------------------------------------------ screening
+
+@dataclass
+class Candidate:
+    name: str
+    heldout_gain: float
+    p_raw: float
+    p_adj: float
+    delta_bic: float
+    folds_improved: int
+    n_folds: int
+    accepted: bool
+    params: dict[str, float]
+    test_kind: str
+    heldout_rmse_change: float
+    passes: bool = False
+    reason: str = ""
+    p_boot: float | None = None
+    t_stat: float = float("nan")
+
+    def to_dict(self) -> dict:
+        d = {"name": self.name, "heldout_gain": self.heldout_gain, "p_adj": self.p_adj,
+             "delta_bic": self.delta_bic, "folds_improved": self.folds_improved,
+             "accepted": self.accepted, "params": self.params, "p_raw": self.p_raw,
+             "n_folds": self.n_folds, "test": self.test_kind,
+             "heldout_rmse_change": self.heldout_rmse_change, "passes_gates": self.passes,
+             "reason": self.reason}
+        if self.p_boot is not None:
+            d["p_boot"] = self.p_boot
+        return d
+
+
+@dataclass
+class Screen:
+    candidates: list[Candidate]
+    states: dict[str, State] = field(default_factory=dict)
+    G: dict[str, np.ndarray] = field(default_factory=dict)   # null-derivative columns
+
+
+def missing_variables(effect: Effect, ds: Dataset) -> list[str]:
+    return [v for v in effect.variables if v not in ds.frame.columns
+            or not np.isfinite(ds.frame[v].to_numpy(float)).all()]
+
+
+def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequence[Effect],
+           exact_cv: bool = False) -> Screen:
+    """Score test on [J, g] (HAC/cluster) + Holm, held-out gain by fold, delta BIC."""
+    n_out = len(ds.outputs)
+    allrows = np.arange(ds.n)
+    out: list[Candidate] = []
+    states: dict[str, State] = {}
+    Gs: dict[str, np.ndarray] = {}
+    K = len(ds.folds)
+    need_folds = max(1, math.ceil(FOLD_SHARE * K))
+    base_primary_cv = state.metrics[ds.primary].heldout_rmse
+    for eff in candidates:
+        miss = missing_variables(eff, ds)
+        if miss:
+            out.append(Candidate(eff.name, float("nan"), float("nan"), float("nan"), float("nan"), 0,
+                                 K, False, {}, "not-testable", float("nan"),
+                                 reason=f"needs channel(s) {', '.join(miss)}"))
+            continue
+        comp1 = Composite(adapter, state.comp.effects + [eff])
+        x_null = np.concatenate([state.fit.x, comp1.x0[state.comp.x0.size:]])
+        cols = list(range(state.comp.x0.size, comp1.x0.size))
+        G = jacobian_fd(comp1, x_null, ds, allrows, state.weights, cols)
+        Gs[eff.name] = G
+        Js = state.fit.jac * state.comp.scale[None, :]
+        st = score_test(state.resid, Js, G * comp1.scale[cols][None, :], n_out, ds.run_codes)
+        if st.kind == "not-testable":
+            reason = ("constant within runs and too few runs vary in it" if st.df
+                      else "indistinguishable from the base model's own parameters")
+            out.append(Candidate(eff.name, float("nan"), float("nan"), float("nan"), float("nan"), 0,
+                                 K, False, {}, "not-testable", float("nan"), reason=reason))
+            continue
+        # One Gauss-Newton step on [J, G] is a good start for the candidate's own fit.
+        step, *_ = np.linalg.lstsq(np.hstack([Js, G * comp1.scale[cols][None, :]]), state.resid,
+                                   rcond=None)
+        x_start = np.clip(x_null + step * comp1.scale, comp1.lower, comp1.upper)
+        s1 = build_state(adapter, ds, comp1.effects, state.weights, x_start, exact_cv=exact_cv,
+                         max_nfev=CANDIDATE_NFEV)
+        states[eff.name] = s1
+        n_obs = state.resid.size
+        k_new = len(cols)
+        dbic = float(n_obs * math.log(max(s1.fit.rss, 1e-300) / max(state.fit.rss, 1e-300))
+                     + k_new * math.log(n_obs))
+        gain = float(1.0 - s1.cv.sse.sum() / max(state.cv.sse.sum(), 1e-300))
+        improved = int(np.sum(s1.cv.sse < state.cv.sse))
+        rmse_change = float(s1.metrics[ds.primary].heldout_rmse / base_primary_cv - 1.0) \
+            if base_primary_cv > 0 else float("nan")
+        out.append(Candidate(eff.name, gain, st.p, float("nan"), dbic, improved, K, False,
+                             s1.effect_params(eff), st.kind, rmse_change, t_stat=st.t))
+    padj = holm([c.p_raw for c in out])
+    for c, p in zip(out, padj):
+        c.p_adj = float(p)
+        if c.test_kind == "not-testable":
+            continue
+        fails = []
+        if not (p < ALPHA):
+            fails.append(f"score test p_adj {p:.3g} >= {ALPHA}")
+        if not (c.heldout_gain > MIN_GAIN):
+            fails.append(f"held-out gain {100 * c.heldout_gain:.1f} % <= {100 * MIN_GAIN:.0f} %")
+        if c.folds_improved < need_folds:
+            fails.append(f"better in {c.folds_improved}/{c.n_folds} folds (< {need_folds})")
+        if not (c.delta_bic < BIC_GATE):
+            fails.append(f"delta BIC {c.delta_bic:.1f} >= {BIC_GATE:.0f}")
+        c.passes = not fails
+        c.reason = "passes all three gates" if c.passes else "; ".join(fails)
+    return Screen(out, states, Gs)
+
+
+# ------------------------------------------------------------------------------ bootstrap
+
+def bootstrap_maxt(ds: Dataset, state: State, scr: Screen, B: int, seed: int = 0,
+                   block_s: float = 5.0) -> None:
+    """Moving-block bootstrap of max |t| over the whole registry (fills Candidate.p_boot).
+
+    Residual blocks (block_s long, within runs) are resampled into each run, the base model's
+    Jacobian is projected out again, and every candidate's robust score statistic recomputed:
+    the family-wise null distribution of the largest statistic, however correlated the
+    candidates are."""
+    cands = [c for c in scr.candidates if c.name in scr.G]
+    if not cands or B <= 0:
+        return
+    rng = np.random.default_rng(seed)
+    n_out = len(ds.outputs)
+    n = ds.n
+    Js = state.fit.jac * state.comp.scale[None, :]
+    t = ds.frame["t"].to_numpy(float)
+    slices = run_slices(ds.run_codes)
+    R = state.resid.reshape(n_out, n)
+    obs = np.array([abs(c.t_stat) if np.isfinite(c.t_stat) else 0.0 for c in cands])
+    maxima = np.empty(B)
+    for b in range(B):
+        Rb = np.empty_like(R)
+        for idx in slices:
+            dt = float(np.median(np.diff(t[idx]))) if idx.size > 1 else 1.0
+            L = int(max(2, min(idx.size, round(block_s / max(dt, 1e-9)))))
+            pos = 0
+            while pos < idx.size:
+                s0 = int(rng.integers(0, max(1, idx.size - L + 1)))
+                take = min(L, idx.size - pos)
+                Rb[:, idx[pos:pos + take]] = R[:, idx[s0:s0 + take]]
+                pos += take
+        rb = Rb.reshape(-1)
+        best = 0.0
+        for c in cands:
+            st = score_test(rb, Js, scr.G[c.name], n_out, ds.run_codes)
+            if np.isfinite(st.t):
+                best = max(best, abs(st.t))
+        maxima[b] = best
+    for c, o in zip(cands, obs):
+        c.p_boot = float((1 + np.sum(maxima >= o)) / (B + 1))
+
+
+# ------------------------------------------------------------------------------ selection
+
+@dataclass
+class Selection:
+    base: State                     # base model (plus forced --with effects in `forced`)
+    forced: State | None            # base + --with effects, when any
+    steps: list[Screen]             # screening of the candidates at each step
+    selected: list[str]             # effects accepted by forward selection, in order
+    final: State                    # the model after forced + selected effects
+
+
+def forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequence[Effect],
+                   forced: Sequence[Effect] = (), max_steps: int = 3,
+                   exact_cv: bool = False) -> Selection:
+    weights, first = output_weights(adapter, ds)
+    base = build_state(adapter, ds, [], weights, first.x, exact_cv=exact_cv)
+    current = base
+    forced_state = None
+    if forced:
+        x0 = Composite(adapter, list(forced)).start(base.params())
+        forced_state = build_state(adapter, ds, list(forced), weights, x0, exact_cv=exact_cv)
+        current = forced_state
+    taken = {e.name for e in forced}
+    steps: list[Screen] = []
+    selected: list[str] = []
+    for _ in range(max_steps):
+        remaining = [e for e in registry_effects if e.name not in taken]
+        if not remaining:
+            break
+        scr = screen(adapter, ds, current, remaining, exact_cv=exact_cv)
+        steps.append(scr)
+        passing = [c for c in scr.candidates if c.passes]
+        if not passing:
+            break
+        best = max(passing, key=lambda c: c.heldout_gain)
+        best.accepted = True
+        selected.append(best.name)
+        taken.add(best.name)
+        current = scr.states[best.name]
+    return Selection(base, forced_state, steps, selected, current)

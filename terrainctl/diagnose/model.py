@@ -1,0 +1,258 @@
+"""Model adapters' common shape, the sample table, and the base+effects fit engine."""
+
+from __future__ import annotations
+
+import abc
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import least_squares
+
+from ..errors import NotEnoughDataError
+from .effects import Base, Effect
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    initial: float
+    lower: float
+    upper: float
+    unit: str
+    scale: float = 0.0   # typical magnitude for the optimizer (0: from the bounds)
+
+    def typical(self) -> float:
+        if self.scale > 0:
+            return self.scale
+        w = self.upper - self.lower
+        return max(abs(self.initial), 0.1 * w if math.isfinite(w) else 1.0, 1e-12)
+
+
+@dataclass
+class Dataset:
+    """Samples of one model, rows ordered by time within runs.
+
+    frame: one row per sample with the model's inputs, outputs and derived variables, plus
+    ``run`` (label) and ``t`` (s). ``folds`` are (train, test) row index pairs for held-out
+    figures: leave-one-run-out, or blocks of long runs with gaps dropped around the test block.
+    """
+
+    frame: pd.DataFrame
+    outputs: tuple[str, ...]
+    primary: str
+    run_codes: np.ndarray
+    folds: list[tuple[np.ndarray, np.ndarray]]
+    fold_kind: str                 # "leave-one-run-out" | "blocks"
+    fold_labels: list[str]
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        return len(self.frame)
+
+    @property
+    def n_runs(self) -> int:
+        return int(np.unique(self.run_codes).size)
+
+    def y(self, out: str) -> np.ndarray:
+        return self.frame[out].to_numpy(float)
+
+
+def make_dataset(frame: pd.DataFrame, outputs: Sequence[str], primary: str,
+                 min_folds: int = 4, n_blocks: int = 5, gap_s: float | None = None,
+                 notes: list[str] | None = None) -> Dataset:
+    """Build folds: leave-one-run-out with >= min_folds runs, else contiguous time blocks.
+
+    Blocks drop ``gap_s`` seconds on each side of the test block from training (default: 5 % of
+    the run) so autocorrelated noise does not leak from neighbours into the held-out score."""
+    if len(frame) == 0:
+        raise NotEnoughDataError("no samples to diagnose")
+    frame = frame.reset_index(drop=True)
+    labels = frame["run"].astype(str).to_numpy()
+    uniq, first = np.unique(labels, return_index=True)
+    order = uniq[np.argsort(first)]
+    code_of = {lab: i for i, lab in enumerate(order)}
+    codes = np.array([code_of[x] for x in labels])
+    notes = list(notes or [])
+    folds: list[tuple[np.ndarray, np.ndarray]] = []
+    fold_labels: list[str] = []
+    if order.size >= min_folds:
+        for i, lab in enumerate(order):
+            test = np.nonzero(codes == i)[0]
+            train = np.nonzero(codes != i)[0]
+            folds.append((train, test))
+            fold_labels.append(str(lab))
+        kind = "leave-one-run-out"
+    else:
+        t = frame["t"].to_numpy(float)
+        block = np.zeros(len(frame), dtype=int)
+        for i in range(order.size):
+            idx = np.nonzero(codes == i)[0]
+            edges = np.linspace(0, idx.size, n_blocks + 1).astype(int)
+            for b in range(n_blocks):
+                block[idx[edges[b]:edges[b + 1]]] = i * n_blocks + b
+        for b in np.unique(block):
+            test = np.nonzero(block == b)[0]
+            run = codes[test[0]]
+            rt = t[codes == run]
+            gap = gap_s if gap_s is not None else 0.05 * float(rt.max() - rt.min())
+            lo, hi = t[test].min() - gap, t[test].max() + gap
+            near = (codes == run) & (t >= lo) & (t <= hi)
+            train = np.nonzero(~near)[0]
+            if train.size == 0:
+                continue
+            folds.append((train, test))
+            fold_labels.append(f"{order[run]}#block{b % n_blocks + 1}")
+        kind = "blocks"
+        notes.append(f"only {order.size} run(s): held-out figures use {len(folds)} time blocks "
+                     "with gaps, not whole runs")
+    return Dataset(frame, tuple(outputs), primary, codes, folds, kind, fold_labels, notes)
+
+
+class ModelAdapter(abc.ABC):
+    """One model the diagnosis can run on. Subclasses set the class attributes and predict()."""
+
+    name: str = ""
+    description: str = ""
+    outputs: tuple[str, ...] = ()
+    primary: str = ""
+    params: tuple[Param, ...] = ()
+    # Columns a black-box residual model may not use (measured outputs and their sensors:
+    # their noise is in the residual, so they would "explain" it).
+    not_features: tuple[str, ...] = ()
+    columns_doc: dict[str, str] = {}
+    context: dict[str, Any] = {}
+
+    @abc.abstractmethod
+    def predict(self, theta: dict[str, float], data: pd.DataFrame) -> dict[str, np.ndarray]:
+        """Outputs (name -> array over rows of data) for base parameters theta."""
+
+    @abc.abstractmethod
+    def dataset(self, logs: list[Any]) -> Dataset:
+        """The model's sample table from loaded runs."""
+
+    def initial(self, ds: Dataset) -> dict[str, float]:
+        """Starting values (subclasses may derive them from the data)."""
+        return {p.name: p.initial for p in self.params}
+
+
+class Composite:
+    """Base model plus an ordered list of effects, as one parameter vector."""
+
+    def __init__(self, adapter: ModelAdapter, effects: Sequence[Effect] = ()) -> None:
+        self.adapter = adapter
+        self.effects = list(effects)
+        names, lo, hi, x0, sc, units = [], [], [], [], [], []
+        for p in adapter.params:
+            names.append(p.name); lo.append(p.lower); hi.append(p.upper)
+            x0.append(p.initial); sc.append(p.typical()); units.append(p.unit)
+        self.n_base = len(names)
+        self.slices: list[slice] = []
+        for e in self.effects:
+            start = len(names)
+            for k, (init, low, up, unit) in e.parameters.items():
+                names.append(f"{e.name}.{k}"); lo.append(float(low)); hi.append(float(up))
+                x0.append(float(init)); sc.append(e.scale_of(k)); units.append(unit)
+            self.slices.append(slice(start, len(names)))
+        self.names = names
+        self.lower = np.array(lo, float)
+        self.upper = np.array(hi, float)
+        self.x0 = np.array(x0, float)
+        self.scale = np.array(sc, float)
+        self.units = units
+
+    def start(self, base_theta: dict[str, float] | None = None,
+              known: dict[str, float] | None = None) -> np.ndarray:
+        x = self.x0.copy()
+        for src in (base_theta or {}), (known or {}):
+            for i, n in enumerate(self.names):
+                if n in src:
+                    x[i] = src[n]
+        return np.clip(x, self.lower, self.upper)
+
+    def as_dict(self, x: np.ndarray) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(self.names, x)}
+
+    def predict(self, x: np.ndarray, data: pd.DataFrame) -> dict[str, np.ndarray]:
+        base_theta = {p.name: float(x[i]) for i, p in enumerate(self.adapter.params)}
+        pred = self.adapter.predict(base_theta, data)
+        plain = pred
+        for e, sl in zip(self.effects, self.slices):
+            ep = {k: float(v) for k, v in zip(e.parameters, x[sl])}
+            pred = e.apply(ep, data, Base(pred, base_theta, self.adapter.primary, self.adapter.name,
+                                         self.adapter.context, plain))
+        return pred
+
+    def stacked(self, x: np.ndarray, data: pd.DataFrame, weights: dict[str, float]) -> np.ndarray:
+        pred = self.predict(x, data)
+        return np.concatenate([pred[o] * weights[o] for o in self.adapter.outputs])
+
+
+@dataclass
+class FitResult:
+    x: np.ndarray
+    names: list[str]
+    rss: float                 # weighted, stacked
+    n_obs: int                 # stacked residual count
+    jac: np.ndarray            # d(weighted residual)/dx at x, stacked (n_obs, p)
+    success: bool
+    at_bound: list[str]
+
+    def params(self) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(self.names, self.x)}
+
+
+def stack_targets(ds: Dataset, idx: np.ndarray, weights: dict[str, float]) -> np.ndarray:
+    return np.concatenate([ds.frame[o].to_numpy(float)[idx] * weights[o] for o in ds.outputs])
+
+
+def fit(comp: Composite, ds: Dataset, idx: np.ndarray, weights: dict[str, float],
+        x0: np.ndarray | None = None, max_nfev: int = 200) -> FitResult:
+    """Bounded least squares of the weighted stacked residual over rows idx."""
+    data = ds.frame.iloc[idx]
+    y = stack_targets(ds, idx, weights)
+    x0 = comp.start() if x0 is None else np.clip(np.asarray(x0, float), comp.lower, comp.upper)
+    scale = comp.scale
+
+    def fun(u: np.ndarray) -> np.ndarray:
+        r = comp.stacked(u * scale, data, weights) - y
+        return np.where(np.isfinite(r), r, 1e6)
+
+    lb, ub = comp.lower / scale, comp.upper / scale
+    u0 = np.clip(x0 / scale, lb, ub)
+    # A start exactly on a bound gives a one-sided FD step there; least_squares handles it.
+    sol = least_squares(fun, u0, bounds=(lb, ub), method="trf", x_scale=1.0,
+                        diff_step=1e-6, max_nfev=max_nfev)
+    x = sol.x * scale
+    jac = sol.jac / scale[None, :]
+    r = sol.fun
+    span = comp.upper - comp.lower
+    at_bound = [n for n, v, lo, hi, w in zip(comp.names, x, comp.lower, comp.upper, span)
+                if np.isfinite(w) and (abs(v - lo) < 1e-6 * w or abs(v - hi) < 1e-6 * w)]
+    return FitResult(x, list(comp.names), float(r @ r), int(r.size), np.asarray(jac),
+                     bool(sol.success), at_bound)
+
+
+def residual_vector(comp: Composite, x: np.ndarray, ds: Dataset, idx: np.ndarray,
+                    weights: dict[str, float]) -> np.ndarray:
+    return stack_targets(ds, idx, weights) - comp.stacked(x, ds.frame.iloc[idx], weights)
+
+
+def jacobian_fd(comp: Composite, x: np.ndarray, ds: Dataset, idx: np.ndarray,
+                weights: dict[str, float], cols: Sequence[int]) -> np.ndarray:
+    """d(weighted prediction)/dx for the given parameter columns (forward differences into the
+    feasible side, so an effect whose null sits on a bound is differentiated inside)."""
+    data = ds.frame.iloc[idx]
+    f0 = comp.stacked(x, data, weights)
+    out = np.empty((f0.size, len(cols)))
+    for j, c in enumerate(cols):
+        h = 1e-4 * comp.scale[c]
+        if x[c] + h > comp.upper[c]:
+            h = -h
+        xp = x.copy()
+        xp[c] += h
+        out[:, j] = (comp.stacked(xp, data, weights) - f0) / h
+    return out
