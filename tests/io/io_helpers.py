@@ -119,3 +119,49 @@ def assert_same_channels(a: Log, b: Log, names=None, rtol: float = 1e-12, atol_t
             assert list(cb.v) == list(ca.v), n
         else:
             np.testing.assert_allclose(cb.v, ca.v, rtol=rtol, atol=0, err_msg=n)
+
+
+def ros2_store():
+    from rosbags.typesys import Stores, get_typestore
+    return get_typestore(Stores.ROS2_HUMBLE)
+
+
+def make_msg(ts, msgtype: str, **values):
+    """A message with zeros everywhere except ``values`` (dotted field paths as keys, '__' for
+    '.', e.g. header__stamp__sec=3)."""
+    from terrainctl.io.ros_write import _default
+    overrides = {tuple(k.split("__")): v for k, v in values.items()}
+    return _default(ts, msgtype, overrides)
+
+
+def write_mcap_messages(path: Path, items, ts=None) -> Path:
+    """ROS 2 MCAP from (topic, msgtype, log_time_ns, message) items."""
+    from mcap.writer import Writer
+    ts = ts or ros2_store()
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="test")
+        schemas, chans = {}, {}
+        for topic, msgtype, t, msg in items:
+            if msgtype not in schemas:
+                schemas[msgtype] = w.register_schema(
+                    msgtype, "ros2msg", ts.generate_msgdef(msgtype, ros_version=2)[0].encode())
+            if topic not in chans:
+                chans[topic] = w.register_channel(topic, "cdr", schemas[msgtype])
+            w.add_message(chans[topic], log_time=t, publish_time=t,
+                          data=bytes(ts.serialize_cdr(msg, msgtype)))
+        w.finish()
+    return path
+
+
+def imu_items(n: int, log_ns, hdr_ns, seed: int = 0):
+    ts = ros2_store()
+    rng = np.random.default_rng(seed)
+    gz = rng.normal(size=n)
+    items = []
+    for i in range(n):
+        sec, nsec = divmod(int(hdr_ns[i]), 1_000_000_000)
+        m = make_msg(ts, "sensor_msgs/msg/Imu", header__stamp__sec=sec, header__stamp__nanosec=nsec,
+                     header__frame_id="imu", angular_velocity__z=float(gz[i]))
+        items.append(("/imu/data", "sensor_msgs/msg/Imu", int(log_ns[i]), m))
+    return items, gz
