@@ -16,6 +16,7 @@ from . import fit as _fit  # noqa: F401,E402
 from . import simulate_testbed as _simulate_testbed  # noqa: F401,E402
 from . import classify as _classify  # noqa: F401,E402
 from . import simulate_vibration as _simulate_vibration  # noqa: F401,E402
+from . import simulate_robot as _simulate_robot  # noqa: F401,E402
 from . import report as _report  # noqa: F401,E402
 from . import batch as _batch  # noqa: F401,E402
 

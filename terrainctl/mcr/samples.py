@@ -18,6 +18,8 @@ SIDES = ("both", "l", "r")
 _SIDE_WHEELS = {"l": ("l", "fl", "rl"), "r": ("r", "fr", "rr")}
 # Below this |rate| (rad/s, ~2.9 deg/s) a field-log sample is not counted as turning.
 FALLBACK_TURN_RATE = 0.05
+# Samples this long after a turn onset from rest are left out (breakaway current), s.
+BREAKAWAY_S = 0.8
 
 
 @dataclass
@@ -79,6 +81,9 @@ def mcr_data(log: Log, side: str = "both", kind: str = "auto", min_segments: int
     gyro = Channel("omega", "rad/s", seg.t, seg.rate, "gyro_z minus bias")
     speed_ch = _speed_channel(log)
     extra = [n for n in ("motor_temperature", "battery_voltage") if log.has(n)]
+    # the static-friction breakaway after a rest decays over a few tenths of a second: samples
+    # that close to a turn onset do not belong to the terrain's curve
+    onsets = np.array([s.start_s for s in seg.segments if s.after_rest])
     starts = np.array([s.start_s for s in kept])
     ends = np.array([s.end_s for s in kept])
     idx = np.array([s.index for s in kept], dtype=int)
@@ -96,6 +101,10 @@ def mcr_data(log: Log, side: str = "both", kind: str = "auto", min_segments: int
                 k = np.searchsorted(starts, tc, side="right") - 1
                 inside = (k >= 0) & (tc <= ends[np.clip(k, 0, None)]) if starts.size else np.zeros(tc.size, bool)
                 sel = inside & np.isfinite(om)
+                if onsets.size and not include_after_rest:
+                    ko = np.searchsorted(onsets, tc, side="right") - 1
+                    near = (ko >= 0) & (tc - onsets[np.clip(ko, 0, None)] < BREAKAWAY_S)
+                    sel &= ~near
                 segno = np.where(inside, idx[np.clip(k, 0, None)] if idx.size else -1, -1)
             d = {"t": tc[sel], "omega": om[sel], "current": ic[sel],
                  "speed": resample(speed_ch, tc[sel]) if speed_ch is not None else np.full(int(sel.sum()), np.nan),

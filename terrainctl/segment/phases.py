@@ -13,8 +13,9 @@ from ..log import Log
 
 # A rate below this (rad/s, ~1.1 deg/s) is never called a turn, whatever the noise floor says.
 MIN_TURN_RATE = 0.02
-# Gyro biases of MEMS/FOG gyros on ground robots stay well below this (rad/s, ~4.6 deg/s).
-MAX_BIAS = 0.08
+# Gyro biases of MEMS/FOG gyros on ground robots stay below this (rad/s, ~2 deg/s); a quiet
+# stretch with a larger mean is a slow constant turn, not bias.
+MAX_BIAS = 0.035
 
 
 @dataclass(frozen=True)
@@ -103,12 +104,25 @@ def _hysteresis_state(x: np.ndarray, h: float) -> np.ndarray:
     return s[idx]
 
 
-def estimate_bias(t: np.ndarray, rate: np.ndarray, noise: float,
-                  block_s: float = 0.5) -> tuple[np.ndarray, list[str]]:
+def _zero_command_mask(t: np.ndarray, cmd_t: np.ndarray | None,
+                       cmd: np.ndarray | None) -> np.ndarray | None:
+    """True where the last rate command before t is exactly zero (driving straight or still)."""
+    if cmd_t is None or cmd is None or len(cmd_t) < 2:
+        return None
+    j = np.searchsorted(np.asarray(cmd_t, float), t, side="right") - 1
+    out = np.zeros(t.size, dtype=bool)
+    ok = j >= 0
+    out[ok] = np.asarray(cmd, float)[j[ok]] == 0.0
+    return out
+
+
+def estimate_bias(t: np.ndarray, rate: np.ndarray, noise: float, block_s: float = 0.5,
+                  zero_cmd: np.ndarray | None = None) -> tuple[np.ndarray, list[str]]:
     """Gyro bias at each sample, from quiet stretches (std at the noise floor, mean near zero).
 
     A constant-rate turn is also quiet, so only blocks whose mean is within MAX_BIAS of zero
-    count. Blocks are binned per minute and interpolated, which follows a slowly drifting bias.
+    count, and when the command is logged only blocks commanded straight (``zero_cmd``).
+    Blocks are binned per minute and interpolated, which follows a slowly drifting bias.
     """
     notes: list[str] = []
     centers, means = [], []
@@ -125,6 +139,8 @@ def estimate_bias(t: np.ndarray, rate: np.ndarray, noise: float,
         mu = blk.mean(axis=1)
         sd = blk.std(axis=1)
         quiet = (sd < 1.6 * noise + 1e-4) & (np.abs(mu) < MAX_BIAS)
+        if zero_cmd is not None:
+            quiet &= zero_cmd[a:a + m * n].reshape(m, n).all(axis=1)
         centers.append(tb[quiet])
         means.append(mu[quiet])
     c = np.concatenate(centers) if centers else np.zeros(0)
@@ -261,7 +277,7 @@ def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | N
     if t.size < 10:
         raise NotEnoughDataError(f"only {t.size} gyro samples; cannot find turning phases")
     noise = white_noise_std(rate)
-    bias_t, notes = estimate_bias(t, rate, noise)
+    bias_t, notes = estimate_bias(t, rate, noise, zero_cmd=_zero_command_mask(t, cmd_t, cmd))
     r = rate - bias_t
     fs = 1.0 / float(np.median(np.diff(t)))
     smooth_n = max(1, int(round(smooth_s * fs)) | 1)
@@ -322,7 +338,7 @@ def find_hold_segments(t: np.ndarray, rate: np.ndarray, cmd_t: np.ndarray, cmd: 
     cmd_t = np.asarray(cmd_t, dtype=np.float64)
     cmd = np.asarray(cmd, dtype=np.float64)
     noise = white_noise_std(rate)
-    bias_t, notes = estimate_bias(t, rate, noise)
+    bias_t, notes = estimate_bias(t, rate, noise, zero_cmd=_zero_command_mask(t, cmd_t, cmd))
     r = rate - bias_t
     fs = 1.0 / float(np.median(np.diff(t)))
     change = np.flatnonzero(np.diff(cmd) != 0) + 1

@@ -420,7 +420,8 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
     curve = i0 + i_max_v * (1.0 - np.exp(-aw / k_w))
     daw = np.gradient(aw, dt)
     # hysteresis: on decreasing |w| the shear path differs and the current drops by a fraction
-    dec = 0.5 * (1.0 - np.tanh(daw / 0.05))
+    # (0 while |w| holds or grows, so constant-rate holds sit on the increasing-rate curve)
+    dec = np.clip(np.tanh(-daw / 0.05), 0.0, 1.0)
     current = i0 + (curve - i0) * (1.0 - rp.hysteresis * dec)
     # breakaway after a rest (|w| < 0.02 rad/s for >= 0.5 s): decays over 0.3 s of turning
     moving = aw >= 0.02
