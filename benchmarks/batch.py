@@ -17,6 +17,7 @@ import argparse
 import contextlib
 import io
 import os
+import resource
 import shutil
 import sys
 import tempfile
@@ -108,6 +109,8 @@ def main() -> None:
         (tmp / "logs").mkdir()
         logs, kind = make_logs(tmp / "logs", a.logs)
         command = pick_command(logs[0], a.command)
+        print(f"load average before the run: {os.getloadavg()[0]:.2f} (other processes on the "
+              "machine slow the parallel run down; figures are only meaningful when it is low)")
         print(f"{len(logs)} {kind} logs, command: terrainctl {' '.join(command)}; "
               f"cores: {len(os.sched_getaffinity(0))}")
         run_cli(["batch", *command, str(logs[0]), "-j", "1"])  # warm caches/imports
@@ -118,11 +121,17 @@ def main() -> None:
                 run_cli([command[0], str(p), *command[1:], "--json"])
             return time.perf_counter() - t0
 
+        cpu: dict[int, float] = {}
+
         def batch(workers: int) -> float:
             out = tmp / f"out{workers}"
             shutil.rmtree(out, ignore_errors=True)
+            r0s, r0c = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
             t, code = run_cli(["batch", *command, str(tmp / "logs" / "*.csv"), "-j", str(workers),
                                "--out-dir", str(out), "--table", str(tmp / f"t{workers}.parquet")])
+            r1s, r1c = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu[workers] = sum(b.ru_utime + b.ru_stime - a.ru_utime - a.ru_stime
+                               for a, b in ((r0s, r1s), (r0c, r1c)))
             if code != 0:
                 print(f"warning: batch exited {code}", file=sys.stderr)
             return t
@@ -132,8 +141,8 @@ def main() -> None:
         t2 = min(batch(2) for _ in range(a.repeat))
         n = len(logs)
         print(f"direct loop (no batch layer): {t_direct:.2f} s = {1e3 * t_direct / n:.1f} ms/log")
-        print(f"batch, 1 worker:  {t1:.2f} s")
-        print(f"batch, 2 workers: {t2:.2f} s")
+        print(f"batch, 1 worker:  {t1:.2f} s wall, {cpu[1]:.2f} s CPU (parallelism {cpu[1] / t1:.2f})")
+        print(f"batch, 2 workers: {t2:.2f} s wall, {cpu[2]:.2f} s CPU (parallelism {cpu[2] / t2:.2f})")
         speed = t1 / t2
         over = 1e3 * (t1 - t_direct) / n
         print(f"speedup 2 workers over 1: {speed:.2f}x (target >= 1.7x) "

@@ -34,6 +34,19 @@ def _crashed(job: Job, exc: BaseException) -> dict[str, Any]:
     return rec
 
 
+def _pool_worker_init() -> None:
+    """One BLAS/OpenMP thread per worker process: N workers on N cores, not N x N threads
+    fighting over them."""
+    try:
+        from threadpoolctl import threadpool_limits
+        threadpool_limits(1)
+    except ImportError:  # pragma: no cover - installed with scikit-learn
+        pass
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+    warm_up()
+
+
 def run_local(jobs: list[Job], workers: int, force: bool = False) -> Iterator[dict[str, Any]]:
     if workers <= 1 or len(jobs) <= 1:
         warm_up()
@@ -45,7 +58,7 @@ def run_local(jobs: list[Job], workers: int, force: bool = False) -> Iterator[di
     ctx = mp.get_context("fork" if "fork" in methods else "spawn")
     warm_up()
     with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx,
-                             initializer=warm_up) as pool:
+                             initializer=_pool_worker_init) as pool:
         futures = {pool.submit(run_job, job, force): job for job in jobs}
         for fut in as_completed(futures):
             try:
