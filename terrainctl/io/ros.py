@@ -153,8 +153,8 @@ class _StoreBuilder:
         self._get = get_typestore
 
     def add_definition(self, msgtype: str, fmt: str, text: str) -> None:
-        typs = _types_from_definition(fmt, text, msgtype)
-        self._register(typs)
+        # register() itself refuses a type already present with a different definition.
+        self.store.register(_types_from_definition(fmt, text, msgtype))
 
     def _register(self, typs: dict) -> None:
         new = {k: v for k, v in typs.items() if k not in self.store.fielddefs}
@@ -351,13 +351,24 @@ def _mcap_conn(ch: Any, schema: Any, enc: str, stores: dict, msg_types: dict,
         ros1 = enc == "ros1"
         key = schema.id
         if key not in stores:
-            sb = _StoreBuilder(ros1, msg_types)
             text = schema.data.decode("utf-8")
             typename = _ros2_name(msgtype)
-            if text.strip():
-                sb.add_definition(typename, "idl" if schema.encoding == "ros2idl" else "msg", text)
-            if not sb.ensure(typename):
-                raise ValueError(f"no definition of {msgtype} (use --msg-dir)")
+            fmt = "idl" if schema.encoding == "ros2idl" else "msg"
+            # One typestore per file and encoding (deserializers compile once per type); a
+            # schema that conflicts with an earlier one of the same name gets its own.
+            shared = stores.setdefault(("shared", enc), _StoreBuilder(ros1, msg_types))
+            for sb in (shared, _StoreBuilder(ros1, msg_types)):
+                try:
+                    if text.strip():
+                        sb.add_definition(typename, fmt, text)
+                    if not sb.ensure(typename):
+                        raise ValueError(f"no definition of {msgtype} (use --msg-dir)")
+                    break
+                except ValueError:
+                    raise
+                except Exception:  # noqa: BLE001 - conflicting definitions: retry alone
+                    if sb is not shared:
+                        raise
             stores[key] = (sb.store, typename)
         store, typename = stores[key]
         return _Conn(topic=ch.topic, msgtype=msgtype, count=0, kind=enc, typename=typename,
