@@ -177,3 +177,7 @@ def concat_samples(parts: Sequence[TestbedSamples]) -> TestbedSamples:
                           torque_source=parts[0].torque_source,
                           n_total=sum(p.n_total for p in parts), n_kept=sum(p.n_kept for p in parts),
                           dropped=dropped, temperature=cat("temperature") if has_temp else None)
+
+
+# The names start with "test": keep pytest from collecting them when a test module imports them.
+testbed_samples.__test__ = False  # type: ignore[attr-defined]
