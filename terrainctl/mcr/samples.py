@@ -53,6 +53,24 @@ def _speed_channel(log: Log) -> Channel | None:
     return None
 
 
+def _rate_at(gyro: Channel, tc: np.ndarray) -> np.ndarray:
+    """Rate at the current stamps: interpolated, or, when the gyro is >= 3x faster than the
+    currents, its mean over each current period centred on the stamp (the current sample
+    stands for that period; the mean also removes gyro vibration ripple)."""
+    om = resample(gyro, tc)
+    if tc.size < 2 or gyro.t.size < 2:
+        return om
+    dtc = float(np.median(np.diff(tc)))
+    if not np.isfinite(gyro.rate_hz) or gyro.rate_hz * dtc < 3.0:
+        return om
+    c = np.concatenate(([0.0], np.cumsum(gyro.v)))
+    lo = np.searchsorted(gyro.t, tc - 0.5 * dtc, side="left")
+    hi = np.searchsorted(gyro.t, tc + 0.5 * dtc, side="right")
+    n = hi - lo
+    mean = np.where(n > 0, (c[hi] - c[lo]) / np.maximum(n, 1), np.nan)
+    return np.where(np.isfinite(om), mean, np.nan)
+
+
 def mcr_data(log: Log, side: str = "both", kind: str = "auto", min_segments: int = 3,
              min_samples: int = 20, include_after_rest: bool = False) -> McrData:
     """Segment ``log`` and collect the MCR samples of its kept increasing-rate segments.
@@ -93,7 +111,7 @@ def mcr_data(log: Log, side: str = "both", kind: str = "auto", min_segments: int
         for s, cur in currents.items():
             ok = np.isfinite(cur.v)
             tc, ic = cur.t[ok], cur.v[ok]
-            om = resample(gyro, tc)
+            om = _rate_at(gyro, tc)
             if fallback:
                 sel = np.isfinite(om) & (np.abs(om) > max(FALLBACK_TURN_RATE, seg.threshold))
                 segno = np.full(tc.size, -1, dtype=int)

@@ -11,8 +11,11 @@ import pandas as pd
 from ..errors import ChannelMissingError, NotEnoughDataError, UsageError
 from ..log import Log
 
-# A rate below this (rad/s, ~1.1 deg/s) is never called a turn, whatever the noise floor says.
-MIN_TURN_RATE = 0.02
+# A rate below this (rad/s, ~2.9 deg/s) is never called a turn, whatever the noise floor says
+# (field gyros carry vibration ripple of a degree per second or more).
+MIN_TURN_RATE = 0.05
+# Robot linear speed below this (m/s) counts as standing still (static friction to break).
+STILL_SPEED = 0.02
 # Gyro biases of MEMS/FOG gyros on ground robots stay below this (rad/s, ~2 deg/s); a quiet
 # stretch with a larger mean is a slow constant turn, not bias.
 MAX_BIAS = 0.035
@@ -29,7 +32,7 @@ class Segment:
     frequency_hz: float  # command frequency of the half cycle (NaN for holds)
     speed: float         # m/s, mean linear speed over the segment (NaN when unknown)
     kept: bool = True
-    after_rest: bool = False  # first turn after a rest: carries the static-friction breakaway
+    after_rest: bool = False  # first turn from standstill: carries the static-friction breakaway
     reason: str = ""          # why a segment was not kept
 
     @property
@@ -189,6 +192,20 @@ def _zero_crossing(tp: np.ndarray, rp: np.ndarray, rs: np.ndarray, j: int, a: in
     return float(tp[j])
 
 
+def _onset_from_rest(tp: np.ndarray, rp: np.ndarray, j: int, a: int, sign: int,
+                     t_min: float) -> float:
+    lo, hi = j, min(rp.size, a + 1)
+    y = sign * rp[lo:hi]
+    ok = y > 0
+    if ok.sum() >= 3:
+        c1, c0 = np.polyfit(tp[lo:hi][ok] - tp[j], np.sqrt(y[ok]), 1)
+        if c1 > 0:
+            t0 = tp[j] - c0 / c1
+            if t_min <= t0 <= tp[min(a, rp.size - 1)]:
+                return float(t0)
+    return float(tp[j])
+
+
 def _peak(tp: np.ndarray, rp: np.ndarray, rs: np.ndarray, j: int, p: int,
           sign: int) -> tuple[float, float]:
     """Peak time and value: parabola through the raw rate around the smoothed maximum p."""
@@ -231,12 +248,13 @@ def _lobes(t: np.ndarray, r: np.ndarray, h: float, smooth_n: int, rest_s: float,
             quiet_since = tp[before[-1]] if before.size else tp[0]
             after_rest = (tp[j] - quiet_since) >= rest_s
             if after_rest:
-                # from rest the rate leaves zero tangentially: the onset is where it leaves
-                # the noise floor, not a random noise crossing somewhere in the quiet stretch
+                # from yaw rest the rate leaves zero tangentially (about quadratically), so a
+                # noise crossing somewhere in the quiet stretch says nothing: fit sqrt(rate)
+                # against time between the noise floor and the threshold, extrapolate to zero
                 floor = np.flatnonzero(sign * rs[search_lo:a] <= 2.0 * floor_sd)
-                if floor.size:
-                    j = max(j, search_lo + int(floor[-1]))
-                t_zero = float(tp[j])
+                jf = search_lo + int(floor[-1]) if floor.size else j
+                j = max(j, jf)
+                t_zero = _onset_from_rest(tp, rp, j, a, sign, tp[before[-1]] if before.size else tp[0])
             else:
                 t_zero = _zero_crossing(tp, rp, rs, j, a, sign)
             p = j + int(np.argmax(sign * rs[j:b]))
@@ -256,9 +274,11 @@ def _command_crossings(ct: np.ndarray, cv: np.ndarray) -> tuple[np.ndarray, np.n
     flip = np.flatnonzero(np.diff(sv) != 0)
     t_last = ct[nzi[flip]]
     t_next = ct[nzi[flip + 1]]
-    # after a straight stretch the half cycle starts when the command leaves zero
-    cross = np.where(t_next - t_last > 0.5, t_next, 0.5 * (t_last + t_next))
-    return np.concatenate(([ct[nzi[0]]], cross)), np.concatenate(([sv[0]], sv[flip + 1]))
+    # after a straight stretch the half cycle starts at the last zero command before the turn
+    t_before = ct[np.maximum(nzi[flip + 1] - 1, 0)]
+    cross = np.where(t_next - t_last > 0.5, t_before, 0.5 * (t_last + t_next))
+    first = ct[max(int(nzi[0]) - 1, 0)]
+    return np.concatenate(([first], cross)), np.concatenate(([sv[0]], sv[flip + 1]))
 
 
 def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | None = None,
@@ -313,8 +333,8 @@ def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | N
             reason = "cut by the end of the log or a gap"
         elif abs(lb.peak) < min_fraction * ref:
             reason = f"peak {abs(lb.peak):.3f} rad/s < {min_fraction:.2f} x typical {ref:.3f}: not followed"
-        elif lb.t_peak - lb.t_zero < 3 * dt:
-            reason = "shorter than 3 samples"
+        elif lb.t_peak - lb.t_zero < max(3 * dt, 2.0 * smooth_s):
+            reason = f"rise shorter than {max(3 * dt, 2.0 * smooth_s):.2f} s (yaw jitter, not a turn)"
         segs.append(Segment(index=i, start_s=lb.t_zero, end_s=lb.t_peak, kind="rise",
                             direction="left" if lb.sign > 0 else "right", peak_rate=lb.peak,
                             frequency_hz=float(freq), speed=float("nan"), kept=not reason,
@@ -406,6 +426,18 @@ def _segment_speed(log: Log, start: float, end: float) -> float:
     return float("nan")
 
 
+def _detection_smoothing(log: Log) -> float:
+    """Smoothing span (s) of the lobe detector: 30 ms, or one current period when the motor
+    currents are logged much slower than the gyro (the MCR samples cannot resolve finer phases,
+    and field gyros carry vibration ripple that would otherwise split turns into many lobes)."""
+    g = log.channels["gyro_z"]
+    rates = [log.channels[n].rate_hz for n in ("motor_current_l", "motor_current_r") if log.has(n)]
+    rates = [r for r in rates if np.isfinite(r) and r > 0]
+    if rates and np.isfinite(g.rate_hz) and min(rates) < g.rate_hz / 3.0:
+        return max(0.03, 1.0 / min(rates))
+    return 0.03
+
+
 def segment_log(log: Log, kind: str = "auto", **kwargs: Any) -> SegmentResult:
     """Segment a log's gyro z rate: "rise" (VFR/field turns), "hold" (FSP/spiral) or "auto"."""
     if not log.has("gyro_z"):
@@ -424,11 +456,20 @@ def segment_log(log: Log, kind: str = "auto", **kwargs: Any) -> SegmentResult:
         res = find_hold_segments(g.t, g.v, c.t, c.v, **kwargs)
     else:
         c = log.channels.get("cmd_yaw_rate") if has_cmd else None
+        if "smooth_s" not in kwargs:
+            kwargs["smooth_s"] = _detection_smoothing(log)
         res = find_rise_segments(g.t, g.v, cmd_t=c.t if c is not None else None,
                                  cmd=c.v if c is not None else None, **kwargs)
-    res.segments = [Segment(**{**{k: v for k, v in asdict(s).items()},
-                               "speed": _segment_speed(log, s.start_s, s.end_s)})
-                    for s in res.segments]
+    segs = []
+    for s in res.segments:
+        d = asdict(s)
+        d["speed"] = _segment_speed(log, s.start_s, s.end_s)
+        if s.after_rest:
+            # yaw rest while driving straight is no standstill: no static friction to break
+            before = _segment_speed(log, s.start_s - 0.5, s.start_s)
+            d["after_rest"] = bool(not np.isfinite(before) or abs(before) < STILL_SPEED)
+        segs.append(Segment(**d))
+    res.segments = segs
     return res
 
 

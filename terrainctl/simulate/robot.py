@@ -8,7 +8,7 @@ terrain. The chain, per sample on a uniform grid at ``rate_hz``:
 2. rate tracking: a second-order low-pass (natural frequency = the robot's tracking bandwidth,
    ~1.5 Hz on the P2AT, damping 0.7): above it the robot hardly reacts;
 3. current per side: I = I0 + I_max(v) (1 - exp(-|w|/K)), the terrain's MCR curve, plus a
-   breakaway term after a rest, lower current on decreasing |w| (hysteresis), the outer side
+   breakaway term when starting from standstill, lower current on decreasing |w| (hysteresis), the outer side
    drawing a little more than the inner, and white sensor noise (terrain-dependent: gravel ~2x);
 4. encoders: w_odo = w (1 - s(f)) with s(f) = s0 - s1 f, so w_gyro - w_odo = w s(f) > 0 (skid)
    at low command frequency and < 0 (slip) at high, and < 0 at all frequencies on sand; wheel
@@ -311,7 +311,7 @@ def _true_rises(t: np.ndarray, w: np.ndarray, prog: _Programme, amp_cmd: float,
                         "direction": "left" if sign > 0 else "right",
                         "peak_rate": float(sign * peak_abs), "frequency_hz": f,
                         "speed": float(b["speed"]), "followed": bool(peak_abs >= 0.5 * amp_cmd),
-                        "after_rest": li == 0})
+                        "from_yaw_rest": li == 0})
     return out
 
 
@@ -404,7 +404,7 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
     bz, az = signal.bilinear([wn * wn], [1.0, 2 * rp.damping * wn, wn * wn], fs=rate_hz)
     w = signal.lfilter(bz, az, w_cmd)
     a_v = np.exp(-dt / rp.speed_tau_s)
-    v = signal.lfilter([1 - a_v], [1, -a_v], v_cmd, zi=[a_v * v_cmd[0]])[0]
+    v = signal.lfilter([1 - a_v], [1, -a_v], v_cmd, zi=[0.0])[0]  # starts from standstill
     v = np.maximum(v, 0.0)
 
     # 3. MCR current per side
@@ -423,8 +423,9 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
     # (0 while |w| holds or grows, so constant-rate holds sit on the increasing-rate curve)
     dec = np.clip(np.tanh(-daw / 0.05), 0.0, 1.0)
     current = i0 + (curve - i0) * (1.0 - rp.hysteresis * dec)
-    # breakaway after a rest (|w| < 0.02 rad/s for >= 0.5 s): decays over 0.3 s of turning
-    moving = aw >= 0.02
+    # breakaway from standstill (|w| < 0.02 rad/s and v < 0.01 m/s for >= 0.5 s): decays over
+    # 0.3 s of motion; a robot already rolling straight has no static friction left to break
+    moving = (aw >= 0.02) | (v >= 0.01)
     idx = np.arange(n)
     last_still = np.maximum.accumulate(np.where(~moving, idx, -1))
     still_len = np.zeros(n)
