@@ -64,7 +64,7 @@ class PairwiseVoting:
         self.classes_ = classes
         self.mean_ = X.mean(axis=0)
         Yh = (X - self.mean_).T  # frequencies x segments, the chapter's layout
-        U, S, _ = np.linalg.svd(Yh, full_matrices=False)
+        U, S = left_singular(Yh)
         rank = int(np.sum(S > S[0] * 1e-10)) if S.size else 0
         if self.p is not None:
             p = min(int(self.p), rank)
@@ -81,7 +81,7 @@ class PairwiseVoting:
             Wa, Wb = W[y == a], W[y == b]
             wa, wb = Wa.mean(axis=0), Wb.mean(axis=0)
             Wh = np.hstack([(Wa - wa).T / np.sqrt(len(Wa)), (Wb - wb).T / np.sqrt(len(Wb))])
-            Ub, Sb, _ = np.linalg.svd(Wh, full_matrices=False)
+            Ub, Sb = left_singular(Wh)
             keep = Sb > Sb[0] * 1e-8
             Ub, Sb = Ub[:, keep], Sb[keep]
             d = Ub @ ((Ub.T @ (wa - wb)) / Sb ** 2)  # U_b S_b^-1 S_b^-1 U_b^T (w_a - w_b)
@@ -163,6 +163,22 @@ class PairwiseVoting:
         if len(m.pairs_) != len(m.classes_) * (len(m.classes_) - 1) // 2:
             raise ModelFileError("vibration model: wrong number of pairwise discriminants")
         return m
+
+
+def left_singular(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """U and S of the thin SVD A = U S V^T, from the eigen-decomposition of A A^T.
+
+    Equivalent for PCA and the Fisher discriminant, and robust in run time: LAPACK's divide-
+    and-conquer SVD was seen taking seconds on some real log-PSD matrices that eigh handles in
+    milliseconds."""
+    if A.shape[0] > 4 * A.shape[1]:
+        from scipy.linalg import svd
+        U, S, _ = svd(A, full_matrices=False, lapack_driver="gesvd")
+        return U, S
+    w, V = np.linalg.eigh(A @ A.T)
+    order = np.argsort(w)[::-1]
+    w = np.maximum(w[order], 0.0)
+    return V[:, order], np.sqrt(w)
 
 
 class _Standardised:
@@ -269,6 +285,11 @@ class SVMClassifier(_Standardised):
         self.sv_ = svc.support_vectors_.copy()
         self.dual_ = svc.dual_coef_.copy()
         self.intercept_ = svc.intercept_.copy()
+        if len(self.classes_) == 2:
+            # scikit-learn flips the sign of a binary SVC (positive = second class); store
+            # libsvm's convention (positive = first class of the pair) like the multi-class case.
+            self.dual_ = -self.dual_
+            self.intercept_ = -self.intercept_
         self.n_support_ = svc.n_support_.astype(np.int64).copy()
         self.gamma_ = float(svc._gamma)
         return self

@@ -58,6 +58,7 @@ class TrainOptions:
     label_from: str = "terrain"
     segment_s: float = 1.0
     channels: tuple[str, ...] = ("accel_z",)
+    stats_channels: tuple[str, ...] = ()
     band_hz: tuple[float, float] = (1.0, 50.0)
     spacing_hz: float = 1.0
     p: int | None = None
@@ -74,15 +75,25 @@ class TrainOptions:
 
 # ----------------------------------------------------------------------------- features
 def psd_spec(opts: TrainOptions) -> PSDSpec:
-    return PSDSpec(tuple(opts.channels), opts.segment_s, tuple(opts.band_hz), opts.spacing_hz)
+    return PSDSpec(tuple(opts.channels), opts.segment_s, tuple(opts.band_hz), opts.spacing_hz,
+                   stats_channels=tuple(opts.stats_channels))
 
 
 def psd_features(log: Log, spec: PSDSpec, label_from: str | None) -> SegmentFeatures:
-    seg = cut_segments(log, spec.channels, spec.segment_s, spec.rate_hz)
-    f, p = welch_psd(seg.data, seg.rate_hz, spec.nperseg)
-    X = logpsd_from_psd(f, p, spec.band_hz, spec.spacing_hz)
+    n_psd = len(spec.channels)
+    seg = cut_segments(log, list(spec.channels) + list(spec.stats_channels), spec.segment_s, spec.rate_hz)
+    f, p = welch_psd(seg.data[:, :n_psd], seg.rate_hz, spec.nperseg)
+    extra = segment_stats(seg.data[:, n_psd:])
+    X = np.hstack([logpsd_from_psd(f, p, spec.band_hz, spec.spacing_hz), extra])
     y = segment_labels(log, seg.start_s, seg.end_s, label_from) if label_from else [None] * seg.n
-    return SegmentFeatures(log.label, seg.start_s, seg.end_s, ["both"] * seg.n, X, y, raw=(f, p))
+    return SegmentFeatures(log.label, seg.start_s, seg.end_s, ["both"] * seg.n, X, y, raw=(f, p, extra))
+
+
+def segment_stats(data: np.ndarray) -> np.ndarray:
+    """(n_seg, n_ch, n_samp) -> (n_seg, 2 n_ch): mean and standard deviation of each channel."""
+    if data.shape[1] == 0:
+        return np.zeros((data.shape[0], 0))
+    return np.hstack([data.mean(axis=-1), data.std(axis=-1)])
 
 
 def tic_features(log: Log, spec: TICSpec, vehicle: VehicleModel, label_from: str | None) -> SegmentFeatures:
@@ -336,43 +347,65 @@ def leave_one_run_out(feats: Sequence[SegmentFeatures], opts: TrainOptions) -> t
     return evaluate(actual, predicted, labels), actual, predicted
 
 
-def tune_score(ev: Evaluation) -> float:
-    """Search objective: correct minus twice wrong (a wrong label is worse than "unknown")."""
-    wrong = 1.0 - ev.accuracy - ev.unknown_rate
-    return ev.accuracy - 2.0 * wrong
+def tune_score(ev: Evaluation, min_confidence: float) -> tuple[float, float]:
+    """Search objective, compared as a tuple: first every returned label must be trusted at
+    least ``min_confidence`` (confidence given equal priors, leave-one-run-out), then as many
+    segments as possible must be right. A wrong label is worse than "unknown"."""
+    confs = [v["confidence_equal_priors"] for v in ev.per_class.values() if v["returned"]]
+    worst = min(confs) if confs else 0.0
+    return (min(worst, min_confidence), ev.accuracy)
 
 
 def tune_vibration(feats: Sequence[SegmentFeatures], opts: TrainOptions,
-                   grid: dict[str, Sequence] | None = None) -> tuple[TrainOptions, dict]:
+                   grid: dict[str, Sequence] | None = None,
+                   min_confidence: float = 0.98) -> tuple[TrainOptions, dict]:
     """Leave-one-run-out search over band, spacing, p and threshold (shared by all pairs)."""
-    f0, _ = feats[0].raw
-    nyq = float(f0[-1])
+    nyq = float(feats[0].raw[0][-1])
     grid = grid or {
         "band_hz": [(1.0, nyq), (1.0, nyq / 2), (2.0, nyq), (0.5, nyq / 4)],
         "spacing_hz": [1.0, 2.0, 4.0],
         "p": [None, 5, 10, 15],
-        "threshold": [0.5, 1.0, 1.5],
+        "threshold": [0.5, 1.0, 1.5, 2.0],
     }
+    labels = sorted({v for f in feats for v in f.y if v is not None})
     results = []
     best = None
     for band, spacing, p in itertools.product(grid["band_hz"], grid["spacing_hz"], grid["p"]):
         try:
-            binned = [replace(f, X=logpsd_from_psd(f.raw[0], f.raw[1], band, spacing)) for f in feats]
+            binned = [replace(f, X=np.hstack([logpsd_from_psd(f.raw[0], f.raw[1], tuple(band), spacing), f.raw[2]]))
+                      for f in feats]
         except UsageError:
             continue
-        for thr in grid["threshold"]:
-            o = replace(opts, band_hz=tuple(band), spacing_hz=spacing, p=p, threshold=thr, tune=False)
-            try:
-                ev, _, _ = leave_one_run_out(binned, o)
-            except NotEnoughDataError:
+        o = replace(opts, band_hz=tuple(band), spacing_hz=spacing, p=p, tune=False)
+        actual: list[str] = []
+        votes = []
+        models = []
+        for i, held in enumerate(binned):
+            rest = [f for j, f in enumerate(binned) if j != i]
+            _, y = _stack(rest)
+            m = held.labelled()
+            if len(set(y.tolist())) < 2 or not m.any():
                 continue
-            s = tune_score(ev)
+            model = fit_model(rest, o)
+            models.append(model)
+            actual += [held.y[k] for k in np.nonzero(m)[0]]
+            votes.append((model, held.X[m]))
+        if not actual:
+            continue
+        for thr in grid["threshold"]:
+            predicted: list[str] = []
+            for model, X in votes:
+                model.estimator.threshold = thr
+                predicted += model.estimator.predict(X)
+            ev = evaluate(actual, predicted, labels)
+            s = tune_score(ev, min_confidence)
             results.append({"band_hz": list(band), "spacing_hz": spacing, "p": p, "threshold": thr,
-                            "accuracy": ev.accuracy, "unknown_rate": ev.unknown_rate, "score": s})
+                            "accuracy": ev.accuracy, "unknown_rate": ev.unknown_rate,
+                            "min_confidence": s[0]})
             if best is None or s > best[0]:
-                best = (s, o)
+                best = (s, replace(o, threshold=thr), results[-1])
     if best is None:
         raise NotEnoughDataError("tuning needs at least two runs with two terrains")
-    return best[1], {"objective": "accuracy - 2 * wrong_rate (leave-one-run-out)",
-                     "best": results[int(np.argmax([r["score"] for r in results]))],
-                     "n_candidates": len(results)}
+    return best[1], {"objective": f"every returned label >= {min_confidence:.0%} confidence (equal priors), "
+                                  "then highest accuracy; leave-one-run-out",
+                     "best": best[2], "n_candidates": len(results)}

@@ -53,6 +53,7 @@ def train_cmd(
     tune: bool = typer.Option(False, "--tune", help="vibration: choose band, spacing, p and threshold by leave-one-run-out search."),
     segment: float = typer.Option(1.0, "--segment", help="vibration/svm: segment duration, s."),
     channels: str = typer.Option("accel_z", "--channels", help="vibration/svm: comma-separated channels whose log-PSDs are stacked."),
+    stats_channels: str = typer.Option("", "--stats-channels", help="vibration/svm: comma-separated channels added as per-segment mean and std (e.g. motor_current_l,motor_current_r)."),
     band: str = typer.Option("1,50", "--band", help="vibration/svm: frequency band LO,HI in Hz."),
     spacing: float = typer.Option(1.0, "--spacing", help="vibration/svm: feature bin spacing, Hz."),
     p: Optional[int] = typer.Option(None, "--p", help="vibration: principal components (default: 90 % of variance, at most 15)."),
@@ -76,6 +77,7 @@ def train_cmd(
     _check_smooth(smooth)
     opts = TrainOptions(method=method, label_from=_label_source(label_from), segment_s=segment,
                         channels=tuple(c.strip() for c in channels.split(",") if c.strip()),
+                        stats_channels=tuple(c.strip() for c in stats_channels.split(",") if c.strip()),
                         band_hz=_floats(band, 2, "--band"), spacing_hz=spacing, p=p, threshold=threshold,
                         tune=tune, svm_c=svm_c, sigma=sigma, vehicle_model=vehicle_model,
                         segment_m=segment_m, mcr_window_s=window, mcr_classifier=mcr_classifier, smooth=smooth)

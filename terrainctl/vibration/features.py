@@ -84,17 +84,23 @@ class PSDSpec:
     spacing_hz: float = 1.0
     nperseg: int | None = None  # samples per Welch window; default a quarter segment
     rate_hz: float | None = None
+    # Channels summarised per segment by mean and standard deviation, appended to the log-PSDs
+    # (slow proprioceptive signals such as motor current, whose spectrum a short segment cannot
+    # resolve but whose level tells terrains apart).
+    stats_channels: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": "logpsd", "channels": list(self.channels), "segment_s": self.segment_s,
                 "band_hz": list(self.band_hz), "spacing_hz": self.spacing_hz,
-                "nperseg": self.nperseg, "rate_hz": self.rate_hz}
+                "nperseg": self.nperseg, "rate_hz": self.rate_hz,
+                "stats_channels": list(self.stats_channels)}
 
     @staticmethod
     def from_dict(d: dict) -> "PSDSpec":
         return PSDSpec(tuple(d["channels"]), float(d["segment_s"]), tuple(map(float, d["band_hz"])),
                        float(d["spacing_hz"]), None if d.get("nperseg") is None else int(d["nperseg"]),
-                       None if d.get("rate_hz") is None else float(d["rate_hz"]))
+                       None if d.get("rate_hz") is None else float(d["rate_hz"]),
+                       tuple(d.get("stats_channels", ())))
 
 
 def welch_psd(data: np.ndarray, rate_hz: float, nperseg: int | None = None) -> tuple[np.ndarray, np.ndarray]:
