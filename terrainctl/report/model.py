@@ -47,6 +47,10 @@ class Section:
     tables: list[Table] = field(default_factory=list)
     figures: list[FigureBlock] = field(default_factory=list)
     subsections: list["Section"] = field(default_factory=list)
+    # HTML only: a folded <details> block (summary = title + ``summary``), opened if ``open``.
+    collapsible: bool = False
+    open: bool = True
+    summary: str = ""
 
     def all_figures(self) -> list[FigureBlock]:
         out = list(self.figures)

@@ -33,7 +33,14 @@ def overview_section(runs: list[Log]) -> Section:
                              "channels", "warnings"], rows,
                             caption=f"{len(runs)} run(s) in this report."))
     for i, (log, s) in enumerate(zip(runs, summaries)):
-        sec.subsections.append(_run_subsection(i, log, s))
+        sub = _run_subsection(i, log, s)
+        # Several runs: fold each run's details so the analyses stay near the top; a run
+        # with warnings stays open so they are seen.
+        sub.collapsible = True
+        sub.open = len(runs) == 1 or bool(s["warnings"])
+        sub.summary = (f"{s['format']}, {_fmt(s['duration_s'], '.1f')} s, {len(s['channels'])} "
+                       f"channels, {len(s['warnings'])} warning(s)")
+        sec.subsections.append(sub)
     return sec
 
 

@@ -23,6 +23,7 @@ figure{margin:1em 0 1.6em}figure img{max-width:100%;height:auto;border:1px solid
 figcaption{color:#393f46;font-size:.9em;margin-top:.3em}
 .note{background:#fff8c5;border:1px solid #d4a72c;padding:.5em .8em;border-radius:4px}
 .skipped{color:#57606a;font-size:.9em}nav ol{margin:.2em 0}
+details{margin:.8em 0}summary{cursor:pointer}summary small{color:#57606a;margin-left:.6em}
 """
 
 
@@ -48,8 +49,13 @@ class _Counter:
 
 def _section_html(sec: Section, level: int, fig_no: _Counter) -> str:
     h = f"h{min(level, 6)}"
-    parts = [f'<section id="{_esc(sec.key)}" data-status="{_esc(sec.status)}">',
-             f"<{h}>{_esc(sec.title)}</{h}>"]
+    parts = [f'<section id="{_esc(sec.key)}" data-status="{_esc(sec.status)}">']
+    if sec.collapsible:
+        extra = f" <small>{_esc(sec.summary)}</small>" if sec.summary else ""
+        parts.append(f"<details{' open' if sec.open else ''}><summary><{h} style=\"display:inline\">"
+                     f"{_esc(sec.title)}</{h}>{extra}</summary>")
+    else:
+        parts.append(f"<{h}>{_esc(sec.title)}</{h}>")
     if sec.status != OK and sec.note:
         parts.append(f'<p class="note">{_esc(sec.note)}</p>')
     parts += [f"<p>{_esc(p)}</p>" for p in sec.paragraphs]
@@ -61,6 +67,8 @@ def _section_html(sec: Section, level: int, fig_no: _Counter) -> str:
                      f'src="data:image/png;base64,{b64}">'
                      f"<figcaption><b>Figure {n}.</b> {_esc(f.caption)}</figcaption></figure>")
     parts += [_section_html(s, level + 1, fig_no) for s in sec.subsections]
+    if sec.collapsible:
+        parts.append("</details>")
     parts.append("</section>")
     return "\n".join(parts)
 

@@ -47,9 +47,11 @@ def _probe(html_path: Path, tmp: Path) -> tuple[dict[str, int], list[str]]:
     return {"images": int(m[1]), "broken": int(m[2]), "errors": int(m[3])}, console
 
 
-def test_report_renders_in_chromium(tmp_path, robot_csv):
+def test_report_renders_in_chromium(tmp_path, robot_csv, make_robot_log):
+    # Two runs: their overview details are folded, and their images must still load.
+    second = make_robot_log(tmp_path / "second.csv", seed=5)
     out = tmp_path / "report.html"
-    res = CliRunner().invoke(app, ["report", str(robot_csv), "-o", str(out)])
+    res = CliRunner().invoke(app, ["report", str(robot_csv), str(second), "-o", str(out)])
     assert res.exit_code == 0, res.stderr
     counts, console = _probe(out, tmp_path)
     assert counts["images"] == out.read_text().count("<img ") >= 2
