@@ -382,7 +382,12 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
     if vfr_t0 <= 0 or vfr_t_min <= 0 or vfr_dt < 0:
         raise UsageError("VFR periods must be > 0 and the period step >= 0")
     eff = resolve_effects(effects)
-    rng = np.random.default_rng(seed)
+    # one independent stream per noise source: switching an effect on leaves every other
+    # signal's noise unchanged, so same-seed runs with and without it differ only by the effect
+    streams = ("ticks", "current", "bias", "gyro", "vibration", "battery", "temperature",
+               "dropouts_imu", "dropouts_wheels")
+    rngs = {name: np.random.default_rng(child) for name, child in
+            zip(streams, np.random.SeedSequence(seed).spawn(len(streams)))}
 
     prog = _programme(manoeuvre, speeds, amplitude, duration,
                       {"t0": vfr_t0, "dt": vfr_dt, "t_min": vfr_t_min}, hold_s, steps)
@@ -434,6 +439,8 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
     ends_still = np.flatnonzero(~moving & np.concatenate((moving[1:], [True])))
     if starts_still.size:
         lens = (ends_still - starts_still + 1) * dt
+        if starts_still[0] == 0:
+            lens[0] = np.inf  # the robot stood still before the log began
         which = np.searchsorted(ends_still, np.maximum(last_still, 0), side="left")
         which = np.clip(which, 0, lens.size - 1)
         still_len = np.where(last_still >= 0, lens[which], 0.0)
@@ -473,7 +480,7 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
     tw = np.arange(int(np.floor(prog.end_s * wheel_rate))) / wheel_rate
     dist_l = np.concatenate(([0.0], np.cumsum(vl[:-1]) * dt))
     dist_r = np.concatenate(([0.0], np.cumsum(vr[:-1]) * dt))
-    tick_phase_l, tick_phase_r = rng.uniform(0, 1, 2)
+    tick_phase_l, tick_phase_r = rngs["ticks"].uniform(0, 1, 2)
     ticks_l = np.floor(np.interp(tw, t, dist_l) / tick + tick_phase_l)
     ticks_r = np.floor(np.interp(tw, t, dist_r) / tick + tick_phase_r)
     dtw = 1.0 / wheel_rate
@@ -484,23 +491,23 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
 
     noise_scale = eff["noise"]["scale"] if "noise" in eff else 1.0
     cur_noise = tp.noise * scale * noise_scale
-    cl = np.interp(tw, t, cur_l_true) + rng.normal(0.0, cur_noise, tw.size)
-    cr = np.interp(tw, t, cur_r_true) + rng.normal(0.0, cur_noise, tw.size)
+    cl = np.interp(tw, t, cur_l_true) + rngs["current"].normal(0.0, cur_noise, tw.size)
+    cr = np.interp(tw, t, cur_r_true) + rngs["current"].normal(0.0, cur_noise, tw.size)
 
     # 5. IMU
     bias = np.zeros(n)
     if "gyro-bias" in eff:
         p = eff["gyro-bias"]
-        bias = p["bias"] + np.cumsum(rng.normal(0.0, p["drift"] * np.sqrt(dt), n))
-    gyro_z = w + bias + rng.normal(0.0, rp.gyro_noise * noise_scale, n)
+        bias = p["bias"] + np.cumsum(rngs["bias"].normal(0.0, p["drift"] * np.sqrt(dt), n))
+    gyro_z = w + bias + rngs["gyro"].normal(0.0, rp.gyro_noise * noise_scale, n)
     vib = tp.vibration * np.sqrt(np.maximum(v, 0.0) / 0.1) * noise_scale
-    gyro_x = rng.normal(0.0, 0.1 * vib + 0.002, n)
-    gyro_y = rng.normal(0.0, 0.1 * vib + 0.002, n)
-    accel_x = np.gradient(v, dt) + rng.normal(0.0, 0.4 * vib + 0.02, n)
-    accel_y = v * w + rng.normal(0.0, 0.4 * vib + 0.02, n)
-    accel_z = GRAVITY + rng.normal(0.0, vib + 0.02, n)
-    battery = rp.battery_v0 - rp.battery_r * (cl + cr) - 1e-4 * tw + rng.normal(0.0, 0.01, tw.size)
-    temp_w = np.interp(tw, t, temp) + rng.normal(0.0, 0.05, tw.size)
+    gyro_x = rngs["vibration"].normal(0.0, 0.1 * vib + 0.002, n)
+    gyro_y = rngs["vibration"].normal(0.0, 0.1 * vib + 0.002, n)
+    accel_x = np.gradient(v, dt) + rngs["vibration"].normal(0.0, 0.4 * vib + 0.02, n)
+    accel_y = v * w + rngs["vibration"].normal(0.0, 0.4 * vib + 0.02, n)
+    accel_z = GRAVITY + rngs["vibration"].normal(0.0, vib + 0.02, n)
+    battery = rp.battery_v0 - rp.battery_r * (cl + cr) - 1e-4 * tw + rngs["battery"].normal(0.0, 0.01, tw.size)
+    temp_w = np.interp(tw, t, temp) + rngs["temperature"].normal(0.0, 0.05, tw.size)
 
     # 6. sensor effects on the recorded topics
     t_imu = t.copy()
@@ -513,8 +520,8 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
     drops: dict[str, list[list[float]]] = {}
     if "dropouts" in eff:
         p = eff["dropouts"]
-        keep_imu, drops["imu"] = _dropout_mask(rng, t, p["rate"], p["duration"])
-        keep_w, drops["wheels"] = _dropout_mask(rng, tw, p["rate"], p["duration"])
+        keep_imu, drops["imu"] = _dropout_mask(rngs["dropouts_imu"], t, p["rate"], p["duration"])
+        keep_w, drops["wheels"] = _dropout_mask(rngs["dropouts_wheels"], tw, p["rate"], p["duration"])
 
     log = Log({}, format="simulated", paths=[], run=f"sim-{robot}-{manoeuvre}-{tp.name}-s{seed}")
     log.add("cmd_yaw_rate", cmd_t, cmd_q, source="cmd_vel")
