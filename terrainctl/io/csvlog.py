@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ from .profiles import Mapping, Profile
 
 TIME_COLUMNS_S = ("t", "time", "__time", "time_s", "timestamp")
 TIME_COLUMNS_NS = ("%time",)
+_NAN_TOKENS = ("", "nan", "-nan", "na", "n/a", "null", "none")
 
 
 def read_header(path: Path) -> list[str]:
@@ -55,8 +57,11 @@ def _time_seconds(df: pd.DataFrame, path: Path) -> tuple[np.ndarray, str]:
 def _numeric(col: pd.Series, path: Path, name: str) -> np.ndarray:
     if pd.api.types.is_numeric_dtype(col):
         return col.to_numpy(dtype=np.float64)
-    conv = pd.to_numeric(col.str.strip() if col.dtype == object else col, errors="coerce")
-    bad = conv.isna() & col.notna() & (col.astype(str).str.strip() != "")
+    text = col.astype(str).str.strip()
+    conv = pd.to_numeric(text.where(text != "", None), errors="coerce")
+    # Blank cells and spelled-out NaNs are missing values, anything else unparsable is an error.
+    missing = col.isna() | text.str.lower().isin(_NAN_TOKENS)
+    bad = conv.isna() & ~missing
     if bad.any():
         row = int(np.argmax(bad.to_numpy())) + 2  # 1-based, after the header line
         raise InputError(f"{path}: non-numeric value {str(col[bad].iloc[0])!r} in column "
@@ -98,9 +103,15 @@ def read_csv_run(paths: list[Path], profile: Profile) -> Log:
             dup = sorted({h for h in header if header.count(h) > 1})
             raise InputError(f"{path}: duplicate column name(s) {', '.join(dup)}")
         try:
-            df = pd.read_csv(path, sep=_sniff_delimiter(",".join(header)), dtype=str,
-                             keep_default_na=False, skipinitialspace=True, encoding="utf-8-sig")
-        except (pd.errors.ParserError, UnicodeDecodeError, ValueError) as exc:
+            with warnings.catch_warnings():
+                # Rows longer than the header: pandas would shift them into an index or drop
+                # cells with only a warning; that is malformed input.
+                warnings.simplefilter("error", pd.errors.ParserWarning)
+                df = pd.read_csv(path, sep=_sniff_delimiter(",".join(header)), dtype=str,
+                                 keep_default_na=False, skipinitialspace=True,
+                                 encoding="utf-8-sig", index_col=False)
+        except (pd.errors.ParserError, pd.errors.ParserWarning, UnicodeDecodeError,
+                ValueError) as exc:
             msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise InputError(f"{path}: malformed CSV ({msg})") from None
         df.columns = [c.strip() for c in df.columns]

@@ -95,7 +95,10 @@ def profile_from_dict(data: dict[str, Any], origin: str = "<profile>") -> Profil
     if not isinstance(name, str) or not name:
         raise ProfileError(f"{origin}: 'name' (text) is required")
     extra: dict[str, str] = {}
-    for ch in data.get("channel", []) or []:
+    raw_channels = data.get("channel", []) or []
+    if not isinstance(raw_channels, list):
+        raise ProfileError(f"{origin}: 'channel' must be an array of tables ([[channel]])")
+    for ch in raw_channels:
         if not isinstance(ch, dict) or not isinstance(ch.get("name"), str):
             raise ProfileError(f"{origin}: each [[channel]] needs a 'name'")
         cname = ch["name"]
@@ -144,12 +147,19 @@ def profile_from_dict(data: dict[str, Any], origin: str = "<profile>") -> Profil
                         normalize_unit(unit)
         except ProfileError as exc:
             raise ProfileError(f"{where}: {exc}") from None
+        if mtype or source.startswith("/"):
+            from .fieldpath import validate_mappings
+            try:
+                validate_mappings([mp])
+            except ProfileError as exc:
+                raise ProfileError(f"{where}: {exc}") from None
         maps.append(mp)
     geometry = data.get("geometry", {}) or {}
-    if not isinstance(geometry, dict) or not all(isinstance(v, (int, float)) for v in geometry.values()):
+    if not isinstance(geometry, dict) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in geometry.values()):
         raise ProfileError(f"{origin}: [geometry] holds numbers only")
-    kind = data.get("kind", "")
-    if kind not in ("", "csv", "ros"):
+    kind = data.get("kind", "") or ""
+    if not isinstance(kind, str) or kind not in ("", "csv", "ros"):
         raise ProfileError(f"{origin}: kind must be 'csv' or 'ros'")
     return Profile(name=name, description=str(data.get("description", "")), maps=tuple(maps),
                    extra_channels=extra, geometry={k: float(v) for k, v in geometry.items()},
