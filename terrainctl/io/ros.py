@@ -178,6 +178,52 @@ class _StoreBuilder:
 
 # -- sources -------------------------------------------------------------------------------
 
+def _open_bag1(path: Path, msg_types: dict) -> _Source:
+    from .rosbag1 import Bag1
+    try:
+        bag = Bag1(path)
+    except Exception as exc:  # BagError, struct/OS errors on damaged headers
+        raise InputError(f"{path}: unreadable ros1-bag ({_first_line(exc)})") from None
+    warnings: list[str] = []
+    if not bag.indexed:
+        note = f" ({bag.scan_error})" if bag.scan_error else ""
+        warnings.append(f"{path.name}: bag without a usable index (truncated or unfinished "
+                        f"recording); scanned linearly{note}")
+    sb = _StoreBuilder(True, msg_types)
+    conns: list[_Conn] = []
+    for c in sorted(bag.connections.values(), key=lambda c: c.cid):
+        typename = _ros2_name(c.msgtype)
+        try:
+            if c.definition.strip():
+                sb.add_definition(typename, "msg", c.definition)
+            if not sb.ensure(typename):
+                warnings.append(f"{path.name}: topic {c.topic}: no definition of {c.msgtype} "
+                                "(give its .msg files with --msg-dir); skipped")
+                continue
+        except Exception as exc:  # definition text that rosbags cannot parse
+            warnings.append(f"{path.name}: topic {c.topic}: definition of {c.msgtype} does not "
+                            f"parse ({_first_line(exc)}); skipped")
+            continue
+        conns.append(_Conn(topic=c.topic, msgtype=c.msgtype, count=c.count, kind="ros1",
+                           typename=typename, store=sb.store, handle=c.cid))
+    duration = max(0.0, (bag.end_ns - bag.start_ns) * 1e-9)
+    src: _Source
+
+    def iterate(selected: list[_Conn]) -> Iterator[tuple[_Conn, int, bytes]]:
+        by_id = {c.handle: c for c in selected}
+        if not by_id:
+            return
+        for cid, t, raw in bag.messages(set(by_id)):
+            yield by_id[cid], t, raw
+        if bag.damaged:
+            src.warnings.append(f"{path.name}: {bag.damaged} damaged chunk(s) skipped; partial read")
+        if not bag.indexed and bag.scan_error:
+            src.warnings.append(f"{path.name}: data ends early or is damaged; partial read")
+
+    src = _Source(path, detect.ROS1_BAG, conns, duration, iterate, bag.close, warnings)
+    return src
+
+
 def _open_rosbags(path: Path, fmt: str, msg_types: dict) -> _Source:
     from rosbags.interfaces import MessageDefinitionFormat
     ros1 = fmt == detect.ROS1_BAG
@@ -588,7 +634,9 @@ def read_ros_run(paths: list[Path], fmts: list[str], profile: Profile | None,
         for p, f in zip(paths, fmts):
             if f == detect.MCAP:
                 sources.append(_open_mcap(p, msg_types))
-            elif f in (detect.ROS1_BAG, detect.ROS2_BAG, detect.ROS2_DB3):
+            elif f == detect.ROS1_BAG:
+                sources.append(_open_bag1(p, msg_types))
+            elif f in (detect.ROS2_BAG, detect.ROS2_DB3):
                 sources.append(_open_rosbags(p, f, msg_types))
             else:
                 raise InputError(f"{p}: format {f} is not a bag or MCAP")
@@ -602,8 +650,6 @@ def _read_sources(paths: list[Path], fmts: list[str], sources: list[_Source],
                   profile: Profile | None) -> Log:
     fmt = fmts[0] if len(set(fmts)) == 1 else "+".join(dict.fromkeys(fmts))
     log = Log(channels={}, format=fmt, paths=[str(p) for p in paths])
-    for s in sources:
-        log.warnings.extend(s.warnings)
     topics: dict[str, tuple[str, int]] = {}
     for s in sources:
         for c in s.conns:
@@ -636,6 +682,8 @@ def _read_sources(paths: list[Path], fmts: list[str], sources: list[_Source],
                                 f"messages ({_first_line(exc)}); partial read")
     for d in data.values():
         d.finish()
+    for src in sources:
+        log.warnings.extend(src.warnings)
 
     dur = max((s.duration_s for s in sources), default=0.0)
     used_hdr, used_log = [], []
