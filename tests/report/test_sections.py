@@ -152,3 +152,31 @@ def test_internal_error_in_one_analysis_is_contained(robot_csv, monkeypatch):
     assert sec.status == NOTE and "RuntimeError: boom" in sec.note
     assert _section(report, "overview").status == OK
     assert 'class="note"' in to_html(report)
+
+
+def test_diagnose_section_with_before_after(vfr_logs):
+    pytest.importorskip("terrainctl.diagnose.api")
+    runs = load_runs(vfr_logs)
+    opts = ReportOptions(models=("diagnose",), diagnose_models=("mcr",),
+                         with_effects=("temperature-torque",))
+    report = build_report(runs, opts)
+    sec = _section(report, "diagnose")
+    assert sec.status == OK, sec.note
+    sub = sec.subsections[0]
+    assert sub.status == OK, sub.note
+    assert sub.paragraphs[0].startswith("Verdict: ")
+    metrics = _table(sub, "metric")
+    assert metrics.columns == ["metric", "baseline", "with temperature-torque"]
+    rows = {r[0]: r for r in metrics.rows}
+    # The after model nests the baseline: its in-sample RMSE cannot be larger.
+    assert float(rows["RMSE (A)"][2]) <= float(rows["RMSE (A)"][1]) * (1 + 1e-6)
+    shifts = _table(sub, "parameter")
+    assert any(r[0].startswith("temperature-torque.") for r in shifts.rows)
+    assert [f.name for f in sub.figures][:1] == ["diagnose_mcr_overlay"]
+    assert all(f.caption for f in sub.figures)
+
+
+def test_with_needs_diagnose(robot_csv, tmp_path):
+    res = runner.invoke(app, ["report", str(robot_csv), "-o", str(tmp_path / "r.html"),
+                              "--with", "viscous"])
+    assert res.exit_code == 2 and "--diagnose" in res.stderr
