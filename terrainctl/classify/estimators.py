@@ -95,25 +95,35 @@ class PairwiseVoting:
         """W = S^-1 U^T y for each row y (after subtracting the training mean)."""
         return ((np.asarray(X, dtype=np.float64) - self.mean_) @ self.U_) / self.S_
 
+    def _pair_arrays(self) -> tuple:
+        if getattr(self, "_packed_for", None) is not self.pairs_:
+            idx = {c: i for i, c in enumerate(self.classes_)}
+            pr = self.pairs_
+            self._packed = (np.stack([p["d"] for p in pr], axis=1),
+                            np.array([[p["mean_a"], p["mean_b"]] for p in pr]).T,
+                            np.array([[p["sd_a"], p["sd_b"]] for p in pr]).T,
+                            np.array([idx[p["a"]] for p in pr]), np.array([idx[p["b"]] for p in pr]))
+            self._packed_for = pr
+        return self._packed
+
     def votes(self, X: np.ndarray) -> np.ndarray:
         """(n, n_classes, 3): positive, negative and "unknown" votes of each class."""
-        W = self.project(X)
-        idx = {c: i for i, c in enumerate(self.classes_)}
-        out = np.zeros((W.shape[0], len(self.classes_), 3), dtype=np.int64)
-        for pr in self.pairs_:
-            dy = W @ pr["d"]
-            ma = np.abs(dy - pr["mean_a"]) / pr["sd_a"]
-            mb = np.abs(dy - pr["mean_b"]) / pr["sd_b"]
-            ia, ib = idx[pr["a"]], idx[pr["b"]]
-            unk = np.abs(ma - mb) < self.threshold
-            a_wins = ~unk & (ma < mb)
-            b_wins = ~unk & (mb <= ma)
-            out[:, ia, 0] += a_wins
-            out[:, ib, 1] += a_wins
-            out[:, ib, 0] += b_wins
-            out[:, ia, 1] += b_wins
-            out[:, ia, 2] += unk
-            out[:, ib, 2] += unk
+        D, mean, sd, ia, ib = self._pair_arrays()
+        dy = self.project(X) @ D                      # (n, n_pairs): d(y) of every pair
+        ma = np.abs(dy - mean[0]) / sd[0]             # Mahalanobis distance to class a
+        mb = np.abs(dy - mean[1]) / sd[1]
+        unk = np.abs(ma - mb) < self.threshold
+        a_wins = ~unk & (ma < mb)
+        b_wins = ~unk & ~a_wins
+        k = len(self.classes_)
+        out = np.zeros((dy.shape[0], k, 3), dtype=np.int64)
+        for j in range(D.shape[1]):
+            out[:, ia[j], 0] += a_wins[:, j]
+            out[:, ib[j], 1] += a_wins[:, j]
+            out[:, ib[j], 0] += b_wins[:, j]
+            out[:, ia[j], 1] += b_wins[:, j]
+            out[:, ia[j], 2] += unk[:, j]
+            out[:, ib[j], 2] += unk[:, j]
         return out
 
     def scores(self, X: np.ndarray) -> np.ndarray:
@@ -227,12 +237,27 @@ class PNN(_Standardised):
                 best, best_acc = s, acc
         return float(best)
 
+    def _class_slices(self) -> list[slice]:
+        if getattr(self, "_slices_for", None) is not self.train_y_:
+            order = np.argsort(self.train_y_, kind="stable")
+            self.train_, self.train_y_ = self.train_[order], self.train_y_[order]
+            self._sq = (self.train_ * self.train_).sum(1)
+            edges = np.searchsorted(self.train_y_, np.arange(len(self.classes_) + 1))
+            self._slices = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+            self._slices_for = self.train_y_
+        return self._slices
+
     def log_density(self, X: np.ndarray) -> np.ndarray:
+        slices = self._class_slices()
         Z = self._scale(X)
-        d2 = _sqdist(Z, self.train_) / self.train_.shape[1]
-        logk = -d2 / (2 * self.sigma_ ** 2)
-        return np.stack([logsumexp(logk[:, self.train_y_ == c], axis=1) - np.log(np.sum(self.train_y_ == c))
-                         for c in range(len(self.classes_))], axis=1)
+        d2 = np.maximum((Z * Z).sum(1)[:, None] + self._sq[None, :] - 2 * Z @ self.train_.T, 0.0)
+        logk = d2 * (-1.0 / (2 * self.sigma_ ** 2 * self.train_.shape[1]))
+        out = np.empty((Z.shape[0], len(slices)))
+        for c, sl in enumerate(slices):
+            block = logk[:, sl]
+            m = block.max(axis=1, keepdims=True)
+            out[:, c] = (m[:, 0] + np.log(np.exp(block - m).sum(axis=1))) - np.log(sl.stop - sl.start)
+        return out
 
     def scores(self, X: np.ndarray) -> np.ndarray:
         return self.probabilities(X)

@@ -21,7 +21,7 @@ import numpy as np
 from .. import __version__
 from ..errors import ModelFileError, NotEnoughDataError, UsageError
 from ..log import Log
-from ..vibration.features import (PSDSpec, TICSpec, cut_segments, logpsd_from_psd, tic_segments,
+from ..vibration.features import (PSDSpec, SegmentSet, TICSpec, cut_segments, logpsd_from_psd, tic_segments,
                                   virtual_input_features, welch_psd)
 from ..vibration.model import VehicleModel, load_vehicle_model, model_from_dict
 from .estimators import PNN, UNKNOWN, LogisticClassifier, PairwiseVoting, SVMClassifier
@@ -188,6 +188,30 @@ class TrainedModel:
                     labels[j] = self.labels[k] if conf_ok else UNKNOWN
                 scores[idx] = post
         return list(labels), np.asarray(scores)
+
+    def classify_window(self, data: np.ndarray, rate_hz: float, speed: float | None = None) -> list[tuple[str, str]]:
+        """On-line use: one window of raw samples (n_channels, n_samples), channels in the
+        model's feature order (PSD channels then stats channels; TIC: vertical, roll), to
+        [(side, label)]. No smoothing (it needs the neighbouring segments)."""
+        data = np.asarray(data, dtype=np.float64)[None]
+        if self.method in ("vibration", "svm"):
+            spec = PSDSpec.from_dict(self.features)
+            n_psd = len(spec.channels)
+            f, p = welch_psd(data[:, :n_psd], rate_hz, spec.nperseg)
+            X = np.hstack([logpsd_from_psd(f, p, spec.band_hz, spec.spacing_hz), segment_stats(data[:, n_psd:])])
+            return [("both", self.estimator.predict(X)[0])]
+        if self.method == "tic":
+            if not speed or speed <= 0:
+                raise UsageError("TIC needs the speed of the window")
+            spec = TICSpec.from_dict(self.features)
+            if not hasattr(self, "_vehicle"):
+                self._vehicle = model_from_dict(self.features["vehicle_model"], "vehicle_model")
+            seg = SegmentSet("", [spec.vertical, spec.roll], rate_hz, np.zeros(1), np.zeros(1), data,
+                             np.array([speed]))
+            left, right = virtual_input_features(seg, spec, self._vehicle)
+            lab = self.estimator.predict(np.vstack([left, right]))
+            return [("left", lab[0]), ("right", lab[1])]
+        raise UsageError(f"classify_window does not support method {self.method}")
 
     def classify(self, log: Log, label_from: str | None = None) -> "Classification":
         feats = self.segment_features(log, label_from)

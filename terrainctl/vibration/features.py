@@ -12,6 +12,7 @@ Two feature kinds:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -103,12 +104,36 @@ class PSDSpec:
                        tuple(d.get("stats_channels", ())))
 
 
+_WINDOWS: dict[int, tuple[np.ndarray, float]] = {}
+
+
+def _hann(n: int) -> tuple[np.ndarray, float]:
+    if n not in _WINDOWS:
+        w = signal.get_window("hann", n)
+        _WINDOWS[n] = (w, float(np.sum(w * w)))
+    return _WINDOWS[n]
+
+
 def welch_psd(data: np.ndarray, rate_hz: float, nperseg: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Welch PSD along the last axis (Hann, 50 % overlap, mean removed)."""
+    """Welch PSD along the last axis: periodic Hann window, 50 % overlap, each frame's mean
+    removed, one-sided density (the same numbers as scipy.signal.welch with those settings,
+    computed without its per-call overhead so one segment classifies in well under 1 ms)."""
+    data = np.asarray(data, dtype=np.float64)
     n = data.shape[-1]
     nps = min(n, nperseg or max(16, n // 4 * 2))
-    f, p = signal.welch(data, fs=rate_hz, nperseg=nps, detrend="constant", axis=-1)
-    return f, p
+    step = nps - nps // 2
+    n_fr = (n - nps) // step + 1
+    win, wss = _hann(nps)
+    idx = np.arange(n_fr)[:, None] * step + np.arange(nps)[None, :]
+    frames = data[..., idx]  # (..., n_fr, nps)
+    frames = frames - frames.mean(axis=-1, keepdims=True)
+    spec = np.fft.rfft(frames * win, axis=-1)
+    p = (spec.real ** 2 + spec.imag ** 2).mean(axis=-2) / (rate_hz * wss)
+    if nps % 2 == 0:
+        p[..., 1:-1] *= 2.0
+    else:
+        p[..., 1:] *= 2.0
+    return np.fft.rfftfreq(nps, 1.0 / rate_hz), p
 
 
 def band_bins(f: np.ndarray, band_hz: tuple[float, float], spacing_hz: float) -> list[np.ndarray]:
@@ -125,13 +150,24 @@ def band_bins(f: np.ndarray, band_hz: tuple[float, float], spacing_hz: float) ->
 def logpsd_from_psd(f: np.ndarray, p: np.ndarray, band_hz: tuple[float, float], spacing_hz: float) -> np.ndarray:
     """(n_seg, n_ch, n_f) PSD -> (n_seg, n_ch * n_bins) log10 features."""
     groups = band_bins(f, band_hz, spacing_hz)
-    binned = np.stack([p[..., g].mean(axis=-1) for g in groups], axis=-1)
+    lo, per, ng = int(groups[0][0]), len(groups[0]), len(groups)
+    if all(len(g) == per for g in groups):
+        binned = p[..., lo:lo + per * ng].reshape(*p.shape[:-1], ng, per).mean(axis=-1)
+    else:
+        binned = np.stack([p[..., g].mean(axis=-1) for g in groups], axis=-1)
     return np.log10(np.maximum(binned, 1e-30)).reshape(p.shape[0], -1)
 
 
 def logpsd_features(seg: SegmentSet, spec: PSDSpec) -> np.ndarray:
     f, p = welch_psd(seg.data, seg.rate_hz, spec.nperseg)
     return logpsd_from_psd(f, p, spec.band_hz, spec.spacing_hz)
+
+
+@functools.lru_cache(maxsize=32)
+def _grid(lo: float, hi: float, n: int) -> np.ndarray:
+    g = np.geomspace(lo, hi, n)
+    g.flags.writeable = False
+    return g
 
 
 @dataclass(frozen=True)
@@ -146,7 +182,7 @@ class TICSpec:
     roll: str = "roll_rate"
 
     def grid(self) -> np.ndarray:
-        return np.geomspace(self.n_grid[0], self.n_grid[1], self.n_points)
+        return _grid(float(self.n_grid[0]), float(self.n_grid[1]), int(self.n_points))
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": "tic", "segment_m": self.segment_m, "window_m": self.window_m,
@@ -165,6 +201,11 @@ def run_speed(log: Log) -> float:
             v = float(np.nanmedian(np.abs(log[name].v.astype(np.float64))))
             if v > 0:
                 return v
+    if log.has("wheel_speed_l", "wheel_speed_r"):
+        df = log.aligned(["wheel_speed_l", "wheel_speed_r"])
+        v = float(np.nanmedian(np.abs(0.5 * (df["wheel_speed_l"] + df["wheel_speed_r"]))))
+        if v > 0:
+            return v
     truth = log.meta.get("truth") or {}
     if truth.get("speed_m_s"):
         return float(truth["speed_m_s"])
@@ -174,20 +215,37 @@ def run_speed(log: Log) -> float:
 def tic_segments(log: Log, spec: TICSpec) -> SegmentSet:
     v = run_speed(log)
     channel = spec.roll if log.has(spec.roll) else "gyro_x"
-    seg = cut_segments(log, [spec.vertical, channel], spec.segment_m / v)
+    vertical = spec.vertical
+    if vertical == "vertical_velocity" and not log.has(vertical) and log.has("accel_z"):
+        vertical = "accel_z"  # integrated in the frequency domain (divided by j w)
+    seg = cut_segments(log, [vertical, channel], spec.segment_m / v)
     seg.speed = np.where(np.isfinite(seg.speed) & (seg.speed > 0), seg.speed, v)
     return seg
+
+
+_RESPONSES: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _g1_g3(model: VehicleModel, nps: int, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    key = (model.g1, model.g3, nps, fs)
+    if key not in _RESPONSES:
+        if len(_RESPONSES) > 256:
+            _RESPONSES.clear()
+        f = np.fft.rfftfreq(nps, 1.0 / fs)[1:]
+        _RESPONSES[key] = (model.g1.response(f), model.g3.response(f))
+    return _RESPONSES[key]
 
 
 def virtual_input_features(seg: SegmentSet, spec: TICSpec, model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
     """(left, right) features, each (n_seg, n_points): log10 spatial PSD of the virtual inputs."""
     fs = seg.rate_hz
     n_grid = spec.grid()
+    log_grid = np.log(n_grid)
     lefts, rights = [], []
     for i in range(seg.n):
         v = float(seg.speed[i])
         nps = int(min(seg.data.shape[-1], max(16, round(spec.window_m / v * fs))))
-        win = signal.get_window("hann", nps)
+        win, wss = _hann(nps)
         step = max(1, nps // 2)
         x = seg.data[i]
         starts = range(0, x.shape[-1] - nps + 1, step)
@@ -195,12 +253,18 @@ def virtual_input_features(seg: SegmentSet, spec: TICSpec, model: VehicleModel) 
         frames = frames - frames.mean(axis=-1, keepdims=True)
         spec_c = np.fft.rfft(frames * win, axis=-1)
         f = np.fft.rfftfreq(nps, 1.0 / fs)[1:]  # DC carries no profile information (G(0) = 0)
-        xl, xr = virtual_input_spectra(model, f, spec_c[:, 0, 1:], spec_c[:, 1, 1:])
-        scale = 2.0 / (fs * np.sum(win ** 2))
+        vz = spec_c[:, 0, 1:]
+        if seg.channels[0].startswith("accel"):
+            vz = vz / (2j * np.pi * f)  # acceleration -> vertical velocity
+        g1, g3 = _g1_g3(model, nps, fs)
+        # Eq 17 in closed form: X1 = (Ydot/G1 + w_roll/G3)/4, X2 = (Ydot/G1 - w_roll/G3)/4.
+        a, b = vz / g1, spec_c[:, 1, 1:] / g3
+        xl, xr = (a + b) / 4.0, (a - b) / 4.0
+        scale = 2.0 / (fs * wss)
         pl = np.mean(np.abs(xl) ** 2, axis=0) * scale
         pr = np.mean(np.abs(xr) ** 2, axis=0) * scale
         log_n = np.log(f / v)
         # S_n(n) = v S_t(n v): the temporal PSD of a profile traversed at speed v.
-        lefts.append(np.interp(np.log(n_grid), log_n, np.log10(np.maximum(pl * v, 1e-30))))
-        rights.append(np.interp(np.log(n_grid), log_n, np.log10(np.maximum(pr * v, 1e-30))))
+        lefts.append(np.interp(log_grid, log_n, np.log10(np.maximum(pl * v, 1e-30))))
+        rights.append(np.interp(log_grid, log_n, np.log10(np.maximum(pr * v, 1e-30))))
     return np.array(lefts).reshape(-1, n_grid.size), np.array(rights).reshape(-1, n_grid.size)
