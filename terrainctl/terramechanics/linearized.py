@@ -141,11 +141,19 @@ class RunningEstimate:
     phi: np.ndarray         # rad
     condition_number: np.ndarray
     window: int
+    # Expanding-window estimate (all samples up to each window end): how the estimate
+    # converges as data accumulate, as in the chapter's Figure 8.
+    c_cumulative: Optional[np.ndarray] = None
+    phi_cumulative: Optional[np.ndarray] = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"window": self.window, "end_index": self.end_index.tolist(),
-                "c_kpa": (self.c / 1e3).tolist(), "phi_deg": np.degrees(self.phi).tolist(),
-                "condition_number": self.condition_number.tolist()}
+        d = {"window": self.window, "end_index": self.end_index.tolist(),
+             "c_kpa": (self.c / 1e3).tolist(), "phi_deg": np.degrees(self.phi).tolist(),
+             "condition_number": self.condition_number.tolist()}
+        if self.c_cumulative is not None and self.phi_cumulative is not None:
+            d["c_kpa_cumulative"] = (self.c_cumulative / 1e3).tolist()
+            d["phi_deg_cumulative"] = np.degrees(self.phi_cumulative).tolist()
+        return d
 
 
 def running_estimate(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: np.ndarray,
@@ -171,6 +179,18 @@ def running_estimate(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: np.
         cs = np.concatenate([[0.0], np.cumsum(x)])
         return cs[window:] - cs[:-window]
 
+    def solve2(gaa, gab, gbb, ya, yb, lam):
+        det = (gaa + lam) * (gbb + lam) - gab * gab
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return (((gbb + lam) * ya - gab * yb) / det / s[0],
+                    ((gaa + lam) * yb - gab * ya) / det / s[1])
+
+    def csum(x: np.ndarray) -> np.ndarray:
+        return np.cumsum(x)[window - 1:]
+
+    cnt = np.arange(window, n + 1, dtype=float)
+    cc, ct = solve2(csum(a * a), csum(a * b_), csum(b_ * b_), csum(a * y), csum(b_ * y), ridge * cnt)
+
     gaa, gab, gbb = wsum(a * a), wsum(a * b_), wsum(b_ * b_)
     ya, yb = wsum(a * y), wsum(b_ * y)
     lam = ridge * window
@@ -184,4 +204,5 @@ def running_estimate(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: np.
         ev_max, ev_min = tr / 2 + disc, np.maximum(tr / 2 - disc, 0.0)
         cond = np.sqrt(ev_max / ev_min)
     return RunningEstimate(end_index=np.arange(window - 1, n), c=xc, phi=np.arctan(xt),
-                           condition_number=cond, window=window)
+                           condition_number=cond, window=window, c_cumulative=cc,
+                           phi_cumulative=np.arctan(ct))

@@ -33,19 +33,21 @@ def convergence_plot(run: RunningEstimate, path: str | Path, *, truth_c: Optiona
     plt = _plt()
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 4.8), sharex=True)
     x = run.end_index
-    a1.plot(x, run.c / 1e3, lw=0.8, color="tab:blue", label=f"window of {run.window}")
-    a2.plot(x, np.degrees(run.phi), lw=0.8, color="tab:blue")
+    a1.plot(x, run.c / 1e3, lw=0.6, color="tab:blue", alpha=0.5, label=f"sliding window of {run.window}")
+    a2.plot(x, np.degrees(run.phi), lw=0.6, color="tab:blue", alpha=0.5)
+    if run.c_cumulative is not None:
+        a1.plot(x, run.c_cumulative / 1e3, lw=1.6, color="tab:purple", label="all samples so far")
+        a2.plot(x, np.degrees(run.phi_cumulative), lw=1.6, color="tab:purple")
     for ax, v, scale in ((a1, truth_c, 1e-3), (a2, truth_phi, None)):
         if v is not None:
             ax.axhline(v * scale if scale else np.degrees(v), color="k", ls="--", lw=1, label="truth")
     if batch_c is not None:
-        a1.axhline(batch_c / 1e3, color="tab:orange", lw=1, label="all samples")
+        a1.axhline(batch_c / 1e3, color="tab:orange", lw=1, label="linearized, whole log")
     if batch_phi is not None:
         a2.axhline(np.degrees(batch_phi), color="tab:orange", lw=1)
-    lo, hi = np.nanpercentile(run.c / 1e3, [2, 98])
-    a1.set_ylim(lo - 0.2 * (hi - lo + 1e-9), hi + 0.2 * (hi - lo + 1e-9))
-    lo, hi = np.nanpercentile(np.degrees(run.phi), [2, 98])
-    a2.set_ylim(lo - 0.2 * (hi - lo + 1e-9), hi + 0.2 * (hi - lo + 1e-9))
+    for ax, vals in ((a1, run.c / 1e3), (a2, np.degrees(run.phi))):
+        lo, hi = np.nanpercentile(vals, [10, 90])
+        ax.set_ylim(lo - 0.3 * (hi - lo + 1e-9), hi + 0.3 * (hi - lo + 1e-9))
     a1.set_ylabel("cohesion c (kPa)")
     a2.set_ylabel("friction angle phi (deg)")
     a2.set_xlabel("sample index (window end)")

@@ -96,3 +96,12 @@ def test_identical_rows_are_ill_conditioned():
     assert e.condition_number > 1e4
     varied = estimate_linearized(*triangular_data(1e3, 0.5, 0.025, n=30)[:4], R, B)
     assert varied.condition_number < 100
+
+
+def test_cumulative_estimate_ends_at_the_batch_estimate():
+    W, T, th1, i, _ = triangular_data(800.0, math.radians(28), 0.025, n=90, seed=4)
+    T = T * (1 + np.random.default_rng(2).normal(0, 0.02, W.size))
+    run = running_estimate(W, T, th1, i, R, B, window=30, shear_k=0.025)
+    batch = estimate_linearized(W, T, th1, i, R, B, shear_k=0.025)
+    assert run.c_cumulative[-1] == pytest.approx(batch.c, rel=1e-8)
+    assert run.phi_cumulative[-1] == pytest.approx(batch.phi, abs=1e-10)
