@@ -75,10 +75,10 @@ def build(runs: list[Log], opts: Any) -> Section:
 def _figure(slip: np.ndarray, dp: np.ndarray, preds: list[tuple[str, np.ndarray]]):
     fig, axes = new_figure(7.0, 3.8)
     ax = axes[0, 0]
-    ax.scatter(*thin(slip, dp), s=5, color="k", alpha=0.5, label="measured")
+    ax.scatter(*thin(slip, dp, max_points=1500), s=5, color="k", alpha=0.5, label="measured")
     colors = ("tab:red", "tab:blue", "tab:green")
     for (name, p), col in zip(preds, colors):
-        ax.scatter(*thin(slip, p), s=3, alpha=0.5, color=col, label=name)
+        ax.scatter(*thin(slip, p, max_points=1500), s=3, alpha=0.5, color=col, label=name)
     ax.axhline(0.0, color="0.6", lw=0.6)
     ax.set_xlabel("slip i (-)")
     ax.set_ylabel("drawbar pull DP (N)")

@@ -170,9 +170,9 @@ def _fit_figure(s, est):
         panels.append(("DP", s.dp, dp_pred, "drawbar pull DP", "N"))
     fig, axes = new_figure(7.0, 2.6 * len(panels) + 0.5, nrows=len(panels), sharex=True)
     for ax, (_key, meas, pred, label, unit) in zip(axes[:, 0], panels):
-        sc = ax.scatter(*thin(s.slip, meas), c=thin(s.W)[0], s=4, cmap="viridis",
+        sc = ax.scatter(*thin(s.slip, meas, max_points=1500), c=thin(s.W, max_points=1500)[0], s=4, cmap="viridis",
                         label="measured")
-        ax.scatter(*thin(s.slip, pred), s=2, color="k", marker=".", label="Wong–Reece fit")
+        ax.scatter(*thin(s.slip, pred, max_points=1500), s=2, color="k", marker=".", label="Wong–Reece fit")
         ax.set_ylabel(f"{label} ({unit})")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper left", markerscale=3)
