@@ -24,8 +24,12 @@ from ..errors import ModelFileError, NotEnoughDataError, UsageError
 from ..log import Log
 
 TIME_COLUMNS = ("start_s", "end_s", "t0", "t1", "t_start", "t_end", "t", "time", "window", "run")
+# Features a classifier uses (when present): curve parameters and levels, the noise feature and
+# the slip features. Bookkeeping columns (counts, fit quality, stderr) are left out.
+MCR_COLUMNS = ("i_max", "k", "i0", "k3", "k2", "k1", "k0", "current_at_0_2", "current_at_0_5",
+               "mean_current", "noise_std", "slip_mean", "slip_low_freq", "slip_high_freq")
 NOISE_KEYS = ("noise", "delta")
-SLIP_KEYS = ("slip", "w_diff", "wdiff")
+SLIP_KEYS = ("slip_low", "w_diff", "wdiff")
 
 
 def _window_features(log: Log, window_s: float):
@@ -42,7 +46,9 @@ def mcr_features(log: Log, window_s: float, label_from: str | None):
     df = _window_features(log, window_s)
     if df is None or len(df) == 0:
         raise NotEnoughDataError(f"{log.label}: no MCR feature window")
-    cols = [c for c in df.columns if c not in TIME_COLUMNS and np.issubdtype(df[c].dtype, np.number)]
+    cols = [c for c in MCR_COLUMNS if c in df.columns]
+    if not cols:
+        cols = [c for c in df.columns if c not in TIME_COLUMNS and np.issubdtype(df[c].dtype, np.number)]
     start = df["start_s"].to_numpy(float) if "start_s" in df else (df["t0"].to_numpy(float) if "t0" in df else
                                                                    np.arange(len(df)) * window_s)
     end = df["end_s"].to_numpy(float) if "end_s" in df else (df["t1"].to_numpy(float) if "t1" in df else start + window_s)
