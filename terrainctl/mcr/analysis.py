@@ -227,8 +227,12 @@ def analyze_mcr(logs: Log | Iterable[Log], side: str = "both", kind: str = "auto
     centres = _speed_groups(np.array(list(seg_speed.values()) + list(sm.loc[sm["segment"] < 0, "speed"])))
     by_speed: list[dict[str, Any]] = []
     if centres.size:
-        sp = np.array([seg_speed.get((ru, sg), v) if sg >= 0 else v
-                       for ru, sg, v in zip(sm["run"], sm["segment"], sm["speed"])], dtype=float)
+        keys = pd.MultiIndex.from_arrays([sm["run"].to_numpy(), sm["segment"].to_numpy()])
+        table = pd.Series(seg_speed, dtype=float)
+        table.index = pd.MultiIndex.from_tuples(table.index) if len(table) else table.index
+        sp = table.reindex(keys).to_numpy() if len(table) else np.full(len(sm), np.nan)
+        fallback_rows = (sm["segment"].to_numpy() < 0) | ~np.isfinite(sp)
+        sp = np.where(fallback_rows, sm["speed"].to_numpy(dtype=float), sp)
         gi = np.where(np.isfinite(sp), np.argmin(np.abs(sp[:, None] - centres[None, :]), axis=1), -1)
         for k, c in enumerate(centres):
             sel = gi == k
@@ -238,7 +242,16 @@ def analyze_mcr(logs: Log | Iterable[Log], side: str = "both", kind: str = "auto
                       if np.argmin(np.abs(seg_speed.get((ru, p.segment), np.nan) - centres)) == k]
             by_speed.append({"speed": float(c), **_group_fit(sm[sel], slip_k)})
     by_terrain: list[dict[str, Any]] = []
+    single = sm["terrain"].nunique() == 1
     for terr, g in sm.groupby("terrain", sort=True):
+        if single:  # the pooled fit is the terrain's fit: do not fit it twice
+            by_terrain.append({"terrain": str(terr), "runs": sorted(set(g["run"])),
+                               "segments": int(len(g.loc[g["segment"] >= 0, ["run", "segment"]].drop_duplicates())),
+                               "fits": pooled.to_dict(), "noise_std": pooled.noise_std,
+                               "slip": [{"frequency_hz": p.frequency_hz, "omega_diff": p.omega_diff,
+                                         "direction": p.direction} for _, p in all_slip],
+                               "slip_features": slip_summary([p for _, p in all_slip])})
+            continue
         slip_t = [(ru, p) for ru, p in all_slip if any(r.run == ru and r.terrain == terr for r in runs)]
         by_terrain.append({"terrain": str(terr), "runs": sorted(set(g["run"])),
                            **_group_fit(g, slip_t)})

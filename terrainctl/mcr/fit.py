@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import OptimizeWarning, curve_fit
 
 from ..errors import NotEnoughDataError
 from .models import mcr_cubic, mcr_exponential
@@ -69,45 +67,74 @@ def _clean(omega: np.ndarray, current: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return w[ok], i[ok]
 
 
+def _linear_given_k(w: np.ndarray, y: np.ndarray, k: float,
+                    i0: float | None) -> tuple[float, float, float]:
+    """(i_max, i0, SSE) minimising the squared error for a fixed K (the model is linear in
+    i_max and i0 once K is fixed)."""
+    g = -np.expm1(-w / k)
+    if i0 is None:
+        n = float(w.size)
+        sg, sy = float(g.sum()), float(y.sum())
+        sgg, sgy = float(g @ g), float(g @ y)
+        det = n * sgg - sg * sg
+        if det <= 1e-12 * n * max(sgg, 1e-300):
+            a, b = 0.0, sy / n
+        else:
+            a = (n * sgy - sg * sy) / det
+            b = (sgg * sy - sg * sgy) / det
+    else:
+        yy = y - i0
+        sgg = float(g @ g)
+        a = float(g @ yy) / sgg if sgg > 0 else 0.0
+        b = float(i0)
+    r = y - b - a * g
+    return a, b, float(r @ r)
+
+
 def fit_mcr_exponential(omega: np.ndarray, current: np.ndarray,
                         i0: float | None = None) -> ExponentialFit:
     """Least-squares I = i0 + i_max (1 - exp(-|w|/k)); ``i0`` fixed when given, else fitted.
 
-    Standard errors are from the covariance of the Gauss-Newton solution scaled by the residual
-    variance (valid for independent, homoscedastic current noise)."""
+    Variable projection: for each K the best i_max and i0 are a linear solve, so the search is
+    one-dimensional in log K (a coarse grid, then bounded Brent) - fast on hours of samples and
+    free of starting-value trouble. Standard errors are from the Gauss-Newton covariance at the
+    optimum scaled by the residual variance (independent, homoscedastic current noise)."""
+    from scipy.optimize import minimize_scalar
+
     w, y = _clean(omega, current)
     wmax = float(np.max(w))
     if wmax <= 0:
         raise NotEnoughDataError("no turning in the MCR samples (all rates are zero)")
-    lo_mask = w <= np.percentile(w, 10)
-    i0_guess = float(np.median(y[lo_mask])) if i0 is None else float(i0)
-    span = max(float(np.percentile(y, 95)) - i0_guess, 1e-3)
-    k_guess = max(0.3 * wmax, 1e-3)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", OptimizeWarning)
-        try:
-            if i0 is None:
-                popt, pcov = curve_fit(lambda x, a, b, c: mcr_exponential(x, a, b, c), w, y,
-                                       p0=[span, k_guess, i0_guess],
-                                       bounds=([0.0, 1e-4, -np.inf], [np.inf, 100.0, np.inf]),
-                                       method="trf", x_scale="jac", max_nfev=2000)
-                names = ("i_max", "k", "i0")
-            else:
-                popt, pcov = curve_fit(lambda x, a, b: mcr_exponential(x, a, b, i0), w, y,
-                                       p0=[span, k_guess], bounds=([0.0, 1e-4], [np.inf, 100.0]),
-                                       method="trf", x_scale="jac", max_nfev=2000)
-                names = ("i_max", "k")
-        except (RuntimeError, ValueError) as exc:
-            raise NotEnoughDataError(f"exponential MCR fit did not converge ({exc})") from None
-    err = np.sqrt(np.clip(np.diag(pcov), 0, None)) if np.all(np.isfinite(pcov)) else np.full(len(popt), np.nan)
-    i_max, k = float(popt[0]), float(popt[1])
-    i0_fit = float(popt[2]) if i0 is None else float(i0)
-    yhat = mcr_exponential(w, i_max, k, i0_fit)
-    stderr = {n: float(e) for n, e in zip(names, err)}
+    lo, hi = np.log(max(wmax * 1e-3, 1e-4)), np.log(min(wmax * 50.0, 100.0))
+    grid = np.linspace(lo, hi, 12)
+    sse = np.array([_linear_given_k(w, y, float(np.exp(x)), i0)[2] for x in grid])
+    j = int(np.argmin(sse))
+    a_lo, a_hi = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
+    opt = minimize_scalar(lambda x: _linear_given_k(w, y, float(np.exp(x)), i0)[2],
+                          bounds=(a_lo, a_hi), method="bounded",
+                          options={"xatol": 1e-5})
+    x_best = float(opt.x) if opt.fun <= sse[j] else float(grid[j])
+    k = float(np.exp(x_best))
+    i_max, i0_fit, sse_best = _linear_given_k(w, y, k, i0)
+    e = np.exp(-w / k)
+    cols = [-np.expm1(-w / k), -i_max * (w / (k * k)) * e]
+    names = ["i_max", "k"]
+    if i0 is None:
+        cols.append(np.ones_like(w))
+        names.append("i0")
+    jac = np.column_stack(cols)
+    dof = max(w.size - len(names), 1)
+    try:
+        cov = (sse_best / dof) * np.linalg.inv(jac.T @ jac)
+        err = np.sqrt(np.clip(np.diag(cov), 0, None))
+    except np.linalg.LinAlgError:
+        err = np.full(len(names), np.nan)
+    stderr = {n: float(v) for n, v in zip(names, err)}
     if i0 is not None:
         stderr["i0"] = 0.0
-    return ExponentialFit(i_max, k, i0_fit, stderr, float(np.sqrt(np.mean((y - yhat) ** 2))),
-                          fit_percent(y, yhat), int(w.size))
+    yhat = y - (y - i0_fit - i_max * cols[0])
+    return ExponentialFit(float(i_max), k, float(i0_fit), stderr,
+                          float(np.sqrt(sse_best / w.size)), fit_percent(y, yhat), int(w.size))
 
 
 def fit_mcr_cubic(omega: np.ndarray, current: np.ndarray) -> CubicFit:

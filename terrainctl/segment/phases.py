@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -174,6 +174,33 @@ class _Lobe:
     piece: int
 
 
+def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Least-squares slope and intercept (closed form; np.polyfit is slow on tiny arrays)."""
+    xm, ym = float(x.mean()), float(y.mean())
+    dx = x - xm
+    sxx = float(dx @ dx)
+    if sxx == 0.0:
+        return 0.0, ym
+    c1 = float(dx @ (y - ym)) / sxx
+    return c1, ym - c1 * xm
+
+
+def _parabola(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares c2, c1, c0 of y = c2 x^2 + c1 x + c0 from the 3x3 normal equations."""
+    s = x / (float(np.max(np.abs(x))) or 1.0)  # scaled for conditioning
+    scale = float(np.max(np.abs(x))) or 1.0
+    p1, p2 = s, s * s
+    m = np.array([[float(p2 @ p2), float(p2 @ p1), float(p2.sum())],
+                  [float(p2 @ p1), float(p2.sum()), float(p1.sum())],
+                  [float(p2.sum()), float(p1.sum()), float(s.size)]])
+    rhs = np.array([float(p2 @ y), float(p1 @ y), float(y.sum())])
+    try:
+        a2, a1, a0 = np.linalg.solve(m, rhs)
+    except np.linalg.LinAlgError:
+        return 0.0, 0.0, float(y.mean())
+    return float(a2 / scale ** 2), float(a1 / scale), float(a0)
+
+
 def _zero_crossing(tp: np.ndarray, rp: np.ndarray, rs: np.ndarray, j: int, a: int,
                    sign: int) -> float:
     """Sub-sample zero crossing near smoothed crossing j (rs[j]*sign <= 0 < rs[j+1]*sign)."""
@@ -181,7 +208,7 @@ def _zero_crossing(tp: np.ndarray, rp: np.ndarray, rs: np.ndarray, j: int, a: in
     lo, hi = max(0, j - m), min(rp.size, a + 1)
     tt = tp[lo:hi] - tp[j]
     if tt.size >= 3:
-        c1, c0 = np.polyfit(tt, rp[lo:hi], 1)
+        c1, c0 = _line(tt, rp[lo:hi])
         if c1 * sign > 0:
             tz = -c0 / c1
             if tt[0] <= tz <= tt[-1]:
@@ -198,7 +225,7 @@ def _onset_from_rest(tp: np.ndarray, rp: np.ndarray, j: int, a: int, sign: int,
     y = sign * rp[lo:hi]
     ok = y > 0
     if ok.sum() >= 3:
-        c1, c0 = np.polyfit(tp[lo:hi][ok] - tp[j], np.sqrt(y[ok]), 1)
+        c1, c0 = _line(tp[lo:hi][ok] - tp[j], np.sqrt(y[ok]))
         if c1 > 0:
             t0 = tp[j] - c0 / c1
             if t_min <= t0 <= tp[min(a, rp.size - 1)]:
@@ -213,7 +240,7 @@ def _peak(tp: np.ndarray, rp: np.ndarray, rs: np.ndarray, j: int, p: int,
     lo, hi = max(0, p - w), min(rp.size, p + w + 1)
     tt = tp[lo:hi] - tp[p]
     if tt.size >= 5:
-        c2, c1, c0 = np.polyfit(tt, rp[lo:hi], 2)
+        c2, c1, c0 = _parabola(tt, rp[lo:hi])
         if c2 * sign < 0:
             tv = -c1 / (2.0 * c2)
             if tt[0] <= tv <= tt[-1]:
@@ -413,6 +440,28 @@ def _looks_like_holds(cmd_t: np.ndarray, cmd: np.ndarray) -> bool:
     return total > 0 and long_runs / total > 0.5
 
 
+def _segment_speeds(log: Log, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Mean linear speed over each [start, end] (vectorised with cumulative sums)."""
+    out = np.full(starts.size, np.nan)
+    if starts.size == 0:
+        return out
+    for names in (("cmd_speed",), ("odom_speed",), ("wheel_speed_l", "wheel_speed_r")):
+        if log.has(*names):
+            acc = np.zeros(starts.size)
+            for nm in names:
+                c = log.channels[nm]
+                v = np.nan_to_num(c.v.astype(np.float64))
+                cs = np.concatenate(([0.0], np.cumsum(v)))
+                i0 = np.searchsorted(c.t, starts, side="left")
+                i1 = np.searchsorted(c.t, ends, side="right")
+                cnt = i1 - i0
+                mean = np.where(cnt > 0, (cs[i1] - cs[i0]) / np.maximum(cnt, 1),
+                                np.interp(0.5 * (starts + ends), c.t, v))
+                acc += mean
+            return acc / len(names)
+    return out
+
+
 def _segment_speed(log: Log, start: float, end: float) -> float:
     for names in (("cmd_speed",), ("odom_speed",), ("wheel_speed_l", "wheel_speed_r")):
         if log.has(*names):
@@ -461,14 +510,15 @@ def segment_log(log: Log, kind: str = "auto", **kwargs: Any) -> SegmentResult:
         res = find_rise_segments(g.t, g.v, cmd_t=c.t if c is not None else None,
                                  cmd=c.v if c is not None else None, **kwargs)
     segs = []
-    for s in res.segments:
-        d = asdict(s)
-        d["speed"] = _segment_speed(log, s.start_s, s.end_s)
-        if s.after_rest:
+    speeds = _segment_speeds(log, np.array([s.start_s for s in res.segments]),
+                             np.array([s.end_s for s in res.segments]))
+    for s, v in zip(res.segments, speeds):
+        after_rest = bool(s.after_rest)
+        if after_rest:
             # yaw rest while driving straight is no standstill: no static friction to break
             before = _segment_speed(log, s.start_s - 0.5, s.start_s)
-            d["after_rest"] = bool(not np.isfinite(before) or abs(before) < STILL_SPEED)
-        segs.append(Segment(**d))
+            after_rest = bool(not np.isfinite(before) or abs(before) < STILL_SPEED)
+        segs.append(replace(s, speed=float(v), after_rest=after_rest))
     res.segments = segs
     return res
 

@@ -132,6 +132,7 @@ EFFECT_ALIASES = {"inertia": "dynamics", "wheel-dynamics": "dynamics",
                   "dropout": "dropouts", "clock": "clock-offset", "viscous-friction": "viscous"}
 
 VFR_DEFAULTS = {"t0": 2.0, "dt": 0.1, "t_min": 0.4}
+HYSTERESIS_TAU_S = 0.1
 LEAD_IN_S = 1.5   # straight driving before a manoeuvre (also lets the gyro bias be seen)
 TAIL_S = 1.0
 
@@ -424,9 +425,15 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
     aw = np.abs(w)
     curve = i0 + i_max_v * (1.0 - np.exp(-aw / k_w))
     daw = np.gradient(aw, dt)
-    # hysteresis: on decreasing |w| the shear path differs and the current drops by a fraction
-    # (0 while |w| holds or grows, so constant-rate holds sit on the increasing-rate curve)
-    dec = np.clip(np.tanh(-daw / 0.05), 0.0, 1.0)
+    # hysteresis: on decreasing |w| the shear path differs and the current drops by a fraction;
+    # the drop builds up as the contact shear reverses (time constant HYSTERESIS_TAU_S after
+    # the peak) and vanishes as soon as |w| grows again, so constant-rate holds and rises sit
+    # on the increasing-rate curve
+    falling = daw < -0.05  # rad/s^2: a settling tail that creeps down is not a reversal
+    idx_all = np.arange(n)
+    run_start = np.maximum.accumulate(np.where(falling & ~np.concatenate(([False], falling[:-1])),
+                                               idx_all, 0))
+    dec = np.where(falling, -np.expm1(-(idx_all - run_start + 1) * dt / HYSTERESIS_TAU_S), 0.0)
     current = i0 + (curve - i0) * (1.0 - rp.hysteresis * dec)
     # breakaway from standstill (|w| < 0.02 rad/s and v < 0.01 m/s for >= 0.5 s): decays over
     # 0.3 s of motion; a robot already rolling straight has no static friction left to break

@@ -63,7 +63,8 @@ def test_fit_needs_samples():
 
 @pytest.mark.parametrize("terrain", sorted(TERRAINS))
 def test_vfr_imax_and_k_within_5_percent(terrain):
-    log, truth = simulate_robot("vfr", terrain=terrain, seed=11)
+    # three sweeps (~70 s): one 23-s sweep gives K to ~2.6 % (1 sigma) on grass, too close to 5 %
+    log, truth = simulate_robot("vfr", terrain=terrain, seed=11, duration=70.0)
     r = analyze_mcr(log)
     e = r.fits.exponential
     m = truth["mcr"]
@@ -71,7 +72,7 @@ def test_vfr_imax_and_k_within_5_percent(terrain):
     assert e.k == pytest.approx(m["k"], rel=0.05)
     assert e.i0 == pytest.approx(m["i0"], abs=0.05)
     assert 0 < e.stderr["i_max"] < 0.05 * e.i_max and 0 < e.stderr["k"] < 0.05 * e.k
-    assert r.segments >= 28
+    assert r.segments >= 80
     for side in (r.fits_left, r.fits_right):
         assert side.exponential.i_max == pytest.approx(m["i_max"], rel=0.08)
 

@@ -1,0 +1,47 @@
+"""Benchmark: MCR analysis of a one-hour 100 Hz VFR log (goal: < 2 s on the project machine).
+
+Run: /work/venv/bin/python benchmarks/mcr.py [--repeat N]
+Prints the simulation time (not part of the goal), the analysis time (segmentation, sample
+table, exponential + cubic fits, noise, slip, speed/terrain groups) and its ratio to the goal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from terrainctl.mcr import analyze_mcr
+from terrainctl.simulate.robot import simulate_robot
+
+GOAL_S = 2.0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--duration", type=float, default=3600.0)
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    log, truth = simulate_robot("vfr", terrain="gravel", speed=[0.1, 0.2, 0.4],
+                                duration=args.duration, seed=0, rate_hz=100.0,
+                                effects=[("gyro-bias", {}), ("speed-dependence", {})])
+    t_sim = time.perf_counter() - t0
+    n = log["gyro_z"].n
+    times = []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        res = analyze_mcr(log)
+        times.append(time.perf_counter() - t0)
+    best = min(times)
+    e = res.fits.exponential
+    print(f"log: {log.duration_s:.0f} s, {n} gyro samples at 100 Hz, "
+          f"{len(truth['segments'])} true half cycles (simulated in {t_sim:.2f} s)")
+    print(f"analysis: {res.segments} segments, {res.fits.n} samples, "
+          f"{len(res.by_speed)} speed groups, Imax {e.i_max:.3f} A, K {e.k:.3f} rad/s")
+    print(f"MCR analysis time: best {best:.3f} s of {args.repeat} "
+          f"(all: {', '.join(f'{x:.3f}' for x in times)}); goal {GOAL_S:.1f} s; "
+          f"ratio {best / GOAL_S:.2f} of the goal -> {'PASS' if best < GOAL_S else 'FAIL'}")
+
+
+if __name__ == "__main__":
+    main()
