@@ -293,7 +293,7 @@ def estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: 
     warnings: list[str] = []
     for a, p in enumerate(free):
         for b in range(a + 1, len(free)):
-            if np.isfinite(corr[a, b]) and abs(corr[a, b]) > 0.95:
+            if np.isfinite(corr[a, b]) and abs(corr[a, b]) > 0.995:
                 warnings.append(f"{p} and {free[b]} trade off (correlation {corr[a, b]:+.2f}): "
                                 "the data barely separate them")
         span = hi[a] - lo[a]
