@@ -34,7 +34,8 @@ class Job:
 
     def argv(self) -> list[str]:
         """The command line run in-process (always with --json: the result is the JSON)."""
-        out = [self.command, *self.inputs, *self.args]
+        # "{log}" in an option value becomes this run's key: per-log plot folders, feature files.
+        out = [self.command, *self.inputs, *(a.replace("{log}", self.key) for a in self.args)]
         if self.command == "report":
             if self.output is None:
                 raise UsageError("batch report needs --out-dir (one HTML file per log)")

@@ -106,7 +106,8 @@ def batch_cmd(
         from .common import stderr_console
         progress = Progress(TextColumn(f"batch {command}"), BarColumn(), MofNCompleteColumn(),
                             TextColumn("{task.fields[failed]} failed"), TimeRemainingColumn(),
-                            console=stderr_console(), transient=True)
+                            console=stderr_console(), transient=True,
+                            redirect_stdout=False, redirect_stderr=False)
     try:
         stream = run_jobs(jobs, executor=executor, workers=workers, scheduler=scheduler, force=force)
         if progress is not None:

@@ -59,6 +59,8 @@ def validate(opts: ReportOptions) -> None:
             raise UsageError(f"--model {bad[0]!r}: choose from {', '.join(ANALYSES)}")
         if "classify" in opts.models and opts.classifier is None:
             raise UsageError("--model classify needs --classifier MODEL.json")
+        if "diagnose" in opts.models and not opts.diagnose_models:
+            raise UsageError("--model diagnose needs --diagnose mcr|soil|drawbar")
     bad = [m for m in opts.diagnose_models if m not in ("mcr", "soil", "drawbar")]
     if bad:
         raise UsageError(f"--diagnose {bad[0]!r}: choose from mcr, soil, drawbar")

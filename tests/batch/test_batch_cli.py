@@ -170,3 +170,10 @@ def test_dask_local_cluster(small_logs, tmp_path):
 def test_scheduler_without_dask_is_refused(small_logs):
     res = runner.invoke(app, ["batch", "info", str(small_logs[0]), "--scheduler", "tcp://x:1"])
     assert res.exit_code == 2
+
+
+def test_log_placeholder_in_option_values(small_logs):
+    from terrainctl.batch.plan import Job
+    job = Job(key="site__log07", inputs=("a.csv",), command="fit",
+              args=("--model", "mcr", "--plot", "plots/{log}"))
+    assert job.argv() == ["fit", "a.csv", "--model", "mcr", "--plot", "plots/site__log07", "--json"]
