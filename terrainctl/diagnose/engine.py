@@ -144,8 +144,10 @@ def cross_validate(comp: Composite, res: FitResult, ds: Dataset, weights: dict[s
             xk = fit(comp, ds, train, weights, res.x).x
         else:
             rows = _stack_rows(train, n, n_out)
-            sol = lsq_linear(Js[rows], r[rows], bounds=(np.minimum(lb, 0), np.maximum(ub, 0)),
-                             method="trf", lsmr_tol="auto", max_iter=200)
+            # Same bounded least squares on the QR-reduced p x p system (much cheaper).
+            Q, Rm = np.linalg.qr(Js[rows])
+            sol = lsq_linear(Rm, Q.T @ r[rows], bounds=(np.minimum(lb, 0), np.maximum(ub, 0)),
+                             method="bvls", max_iter=200)
             xk = np.clip(res.x + sol.x * comp.scale, comp.lower, comp.upper)
         pk = comp.predict(xk, ds.frame.iloc[test])
         e = np.concatenate([(ds.y(o)[test] - pk[o]) * weights[o] for o in ds.outputs])

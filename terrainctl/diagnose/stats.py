@@ -110,7 +110,7 @@ class ScoreTest:
 def score_test(r: np.ndarray, J: np.ndarray, G: np.ndarray, n_out: int, runs: np.ndarray,
                lags: int | None = None, min_runs_varying: int = 5,
                between_threshold: float = 0.8) -> ScoreTest:
-    """Robust score (LM) test that the columns G add nothing beyond the base Jacobian J.
+    """Robust test that the columns G add nothing beyond the base Jacobian J.
 
     r (n_out*n,), J (n_out*n, p), G (n_out*n, k) are stacked output-major (all samples of output 0,
     then output 1, ...). The score of each time sample sums over outputs, so a sample's outputs
@@ -125,8 +125,11 @@ def score_test(r: np.ndarray, J: np.ndarray, G: np.ndarray, n_out: int, runs: np
     if not keep.any():
         return ScoreTest(0.0, 0, 1.0, 0.0, "not-testable", float("nan"))
     Gt = Gt[:, keep]
-    U = (Gt * e0[:, None]).reshape(n_out, n, -1).sum(axis=0)
-    s = U.sum(axis=0)
+    s = (Gt * e0[:, None]).sum(axis=0)
+    # Wald form of the auxiliary regression r ~ [J, G] (as statsmodels' HAC t test): the meat
+    # uses the unrestricted residual, so a real effect does not inflate its own variance.
+    e1 = e0 - Gt @ np.linalg.lstsq(Gt, e0, rcond=None)[0]
+    U = (Gt * e1[:, None]).reshape(n_out, n, -1).sum(axis=0)
     # Share of the candidate's (residualized) variation that is between runs.
     per_sample = Gt.reshape(n_out, n, -1).sum(axis=0)
     tot = float((per_sample ** 2).sum())

@@ -1,0 +1,161 @@
+"""`terrainctl diagnose` (model vs measurement, missing effects) and `terrainctl effects`."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ..errors import UsageError
+from .app import app
+from .common import JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_errors, info
+
+MODELS = ("soil", "drawbar", "mcr")
+
+
+def _pct(x: Optional[float]) -> str:
+    return f"{100 * x:+.1f} %" if x is not None and math.isfinite(x) else "-"
+
+
+def _num(x: Optional[float], fmt: str = ".3g") -> str:
+    return format(x, fmt) if x is not None and math.isfinite(x) else "-"
+
+
+def _print_human(d: dict) -> None:
+    out = []
+    unit = d["data"]["primary_unit"]
+    prim = d["data"]["primary"]
+    out.append(f"model {d['model']}: {d['data']['n_samples']} samples, {d['data']['n_runs']} run(s), "
+               f"held out by {d['data']['heldout']} ({d['data']['n_folds']} folds); primary output "
+               f"{prim} [{unit}]")
+    for n in d["data"]["notes"]:
+        out.append(f"  note: {n}")
+    b = d["baseline"]
+    out.append(f"baseline: fit {_num(b['fit_percent'], '.1f')} %  RMSE {_num(b['rmse'])}  "
+               f"held-out RMSE {_num(b['heldout_rmse'])}  held-out fit {_num(b['heldout_fit_percent'], '.1f')} %")
+    if d["after"]:
+        a = d["after"]
+        out.append(f"with {' + '.join(d['with'])}: fit {_num(a['fit_percent'], '.1f')} %  RMSE {_num(a['rmse'])}  "
+                   f"held-out RMSE {_num(a['heldout_rmse'])}  held-out fit {_num(a['heldout_fit_percent'], '.1f')} %")
+        out.append("parameter shifts (95 % HAC intervals):")
+        for s in d["parameter_shifts"]:
+            if s["before"] is None:
+                out.append(f"  {s['name']:<28} new      {s['after']:.4g} [{s['after_ci'][0]:.3g}, {s['after_ci'][1]:.3g}]")
+            else:
+                out.append(f"  {s['name']:<28} {s['before']:.4g} [{s['before_ci'][0]:.3g}, {s['before_ci'][1]:.3g}]"
+                           f" -> {s['after']:.4g} [{s['after_ci'][0]:.3g}, {s['after_ci'][1]:.3g}]")
+    title = "re-screen of the rest of the registry" if d["with"] else "candidate effects"
+    out.append(f"{title} (accept: p_adj < 0.05, held-out gain > 1 % in most folds, dBIC < -10):")
+    out.append(f"  {'effect':<20} {'held-out gain':>13} {'RMSE':>8} {'p_adj':>9} {'dBIC':>9} {'folds':>6}  verdict")
+    for c in d["candidates"]:
+        mark = "ACCEPTED" if c["accepted"] else ("passes" if c["passes_gates"] else "")
+        why = mark or c["reason"]
+        folds = f"{c['folds_improved']}/{c['n_folds']}" if c["test"] != "not-testable" else "-"
+        out.append(f"  {c['name']:<20} {_pct(c['heldout_gain']):>13} {_pct(c['heldout_rmse_change']):>8} "
+                   f"{_num(c['p_adj'], '.2g'):>9} {_num(c['delta_bic'], '.1f'):>9} {folds:>6}  {why}")
+    rs = d["residual_structure"]
+    out.append(f"black-box residual check (grouped CV): r2_cv {_num(rs['r2_cv'], '.2f')}"
+               + (f", depends on {', '.join(rs['variables'])}" if rs["variables"] else ""))
+    diag = d["diagnostics_after"] or d["diagnostics"]
+    if diag["binned_flagged"]:
+        out.append(f"binned residuals off zero (autocorrelation-aware 95 % CI) vs: {', '.join(diag['binned_flagged'])}")
+    for w in diag["warnings"][:6]:
+        out.append(f"  warning: {w}")
+    out.append("")
+    out.append(d["message"])
+    typer.echo("\n".join(out))
+
+
+@app.command("diagnose")
+@handle_errors
+def diagnose_cmd(
+    logs: Optional[list[Path]] = typer.Argument(None, help="Logs (CSV files sharing a run number form one run)."),
+    model: str = typer.Option("soil", "--model", "-m", help="soil | drawbar | mcr"),
+    with_: Optional[list[str]] = typer.Option(None, "--with", help="Add this effect and refit (repeatable)."),
+    effects_file: Optional[list[Path]] = typer.Option(None, "--effects-file", help="Python file defining EFFECTS = [Effect(...)] (repeatable)."),
+    json_out: bool = JSON_OPT,
+    plot: Optional[Path] = typer.Option(None, "--plot", help="Write figures (PNG) into this folder."),
+    bootstrap: int = typer.Option(0, "--bootstrap", help="Block-bootstrap max-|t| over the registry with B replicates (slow)."),
+    selftest: bool = typer.Option(False, "--selftest", help="Print false-alarm and recovery rates on fresh simulated replicates."),
+    replicates: int = typer.Option(5, "--replicates", help="--selftest: replicates per case."),
+    seed: int = typer.Option(0, "--seed", help="Random seed (bootstrap, black-box model, selftest)."),
+    soil: Optional[str] = typer.Option(None, "--soil", help="soil/drawbar: reference soil for n (and bulldozing in drawbar); default from the sidecar, else dry_sand."),
+    wheel_radius: Optional[float] = typer.Option(None, "--wheel-radius", help="Wheel radius r (m)."),
+    wheel_width: Optional[float] = typer.Option(None, "--wheel-width", help="Wheel width b (m)."),
+    torque_constant: Optional[float] = typer.Option(None, "--torque-constant", help="Torque from motor_current: T = kt (I - I0), kt in N*m/A."),
+    current_offset: float = typer.Option(0.0, "--current-offset", help="I0 (A) for --torque-constant."),
+    max_steps: int = typer.Option(3, "--max-steps", help="Forward selection: at most this many effects."),
+    exact_cv: bool = typer.Option(False, "--exact-cv", help="Refit every held-out fold in full (slower) instead of one Gauss-Newton step."),
+    profile: Optional[str] = PROFILE_OPT,
+    msg_dir: Optional[Path] = MSG_DIR_OPT,
+) -> None:
+    """Compare a model with measurements, show where it fails, name the missing effect."""
+    if model not in MODELS:
+        raise UsageError(f"--model must be one of {', '.join(MODELS)}, not {model!r}")
+    if bootstrap < 0 or replicates < 1 or max_steps < 1:
+        raise UsageError("--bootstrap must be >= 0, --replicates and --max-steps >= 1")
+    files = [str(f) for f in (effects_file or [])]
+    if selftest:
+        from ..diagnose.selftest import run_selftest
+        rep = run_selftest(model, replicates=replicates, seed=seed, effects_files=files,
+                           progress=None if json_out else info)
+        if json_out:
+            emit_json(rep)
+        else:
+            typer.echo(rep.text())
+        return
+    if not logs:
+        raise UsageError("give at least one log (or --selftest)")
+    from ..diagnose import diagnose
+    from ..io import load_runs
+    runs = load_runs(logs, profile, msg_dir)
+    kw = {}
+    if model in ("soil", "drawbar"):
+        kw = dict(soil=soil, wheel_radius=wheel_radius, wheel_width=wheel_width)
+        if torque_constant is not None:
+            kw.update(torque_constant=torque_constant, current_offset=current_offset)
+    res = diagnose(runs, model, with_=list(with_ or []), effects_files=files, bootstrap=bootstrap,
+                   seed=seed, max_steps=max_steps, exact_cv=exact_cv, **kw)
+    d = res.to_dict()
+    if plot is not None:
+        from ..diagnose.plots import write_plots
+        paths = write_plots(res, plot)
+        d["plots"] = [str(p) for p in paths]
+        info(f"wrote {len(paths)} figure(s) to {plot}")
+    if json_out:
+        emit_json(d)
+    else:
+        _print_human(d)
+
+
+@app.command("effects")
+@handle_errors
+def effects_cmd(
+    model: Optional[str] = typer.Option(None, "--model", "-m", help="soil | drawbar | mcr (default: all)"),
+    effects_file: Optional[list[Path]] = typer.Option(None, "--effects-file", help="Also list the effects of this file."),
+    json_out: bool = JSON_OPT,
+) -> None:
+    """List the effect registry with equations, parameters and the data columns terms can use."""
+    from ..diagnose import list_effects
+    from ..diagnose.adapters import MCR_COLUMNS, TESTBED_COLUMNS
+    effs = list_effects(model, [str(f) for f in (effects_file or [])])
+    if json_out:
+        emit_json({"effects": [e.to_dict() for e in effs]})
+        return
+    lines = []
+    for m in ([model] if model else list(MODELS)):
+        lines.append(f"== model {m} ==")
+        for e in [e for e in effs if m in e.models]:
+            lines.append(f"{e.name}  ({e.mode}; {e.source})")
+            lines.append(f"    {e.description}")
+            lines.append(f"    {e.equation}")
+            for k, (init, lo, hi, unit) in e.parameters.items():
+                lines.append(f"    {k}: initial {init:g}, bounds [{lo:g}, {hi:g}] {unit}")
+            if e.variables:
+                lines.append(f"    uses: {', '.join(e.variables)}")
+        cols = MCR_COLUMNS if m == "mcr" else TESTBED_COLUMNS
+        lines.append("  columns a term may read: " + ", ".join(cols))
+        lines.append("")
+    typer.echo("\n".join(lines).rstrip())

@@ -1,0 +1,222 @@
+"""``diagnose``: compare, find where it fails, name the missing effect, add it.
+
+Verdicts:
+- "missing-effect": a registry effect passed all three gates (HAC score test after Holm,
+  held-out gain by run, delta BIC) in forward selection;
+- "unexplained-structure": after the registry effects are in, a black-box residual model still
+  predicts the residual on held-out runs (names the variables, never an effect);
+- "no-missing-effect": neither.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..errors import UsageError
+from .adapters import get_adapter
+from .effects import Effect, Registry, builtin_registry, load_effects_file
+from .engine import Candidate, Selection, State, bootstrap_maxt, forward_select
+from .model import Dataset, ModelAdapter
+from .views import ResidualStructure, Views, residual_structure, residual_views
+
+VERDICTS = ("missing-effect", "no-missing-effect", "unexplained-structure")
+
+
+def summary(state: State, ds: Dataset) -> dict[str, Any]:
+    m = state.metrics[ds.primary]
+    se = state.stderr()
+    p = state.params()
+    return {"fit_percent": m.fit_percent, "heldout_rmse": m.heldout_rmse, "params": p,
+            "param_ci": {k: [p[k] - 1.96 * se[k], p[k] + 1.96 * se[k]] for k in p},
+            "rmse": m.rmse, "bias": m.bias, "heldout_fit_percent": m.heldout_fit_percent,
+            "heldout_bias": m.heldout_bias, "primary": ds.primary,
+            "outputs": {o: mm.to_dict() for o, mm in state.metrics.items()},
+            "at_bound": list(state.fit.at_bound)}
+
+
+def primary_residual(state: State, ds: Dataset) -> np.ndarray:
+    return ds.y(ds.primary) - state.pred[ds.primary]
+
+
+@dataclass
+class DiagnoseResult:
+    model: str
+    verdict: str
+    effect: str | None
+    candidates: list[Candidate]
+    baseline: dict[str, Any]
+    with_: list[str]
+    after: dict[str, Any] | None
+    residual_structure: ResidualStructure
+    message: str
+    selected: list[str]
+    steps: list[list[Candidate]]
+    views_before: Views
+    views_after: Views | None
+    shifts: list[dict[str, Any]]
+    data: dict[str, Any]
+    dataset: Dataset = field(repr=False, default=None)  # type: ignore[assignment]
+    selection: Selection = field(repr=False, default=None)  # type: ignore[assignment]
+    adapter: ModelAdapter = field(repr=False, default=None)  # type: ignore[assignment]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "model": self.model,
+            "verdict": self.verdict,
+            "effect": self.effect,
+            "candidates": [c.to_dict() for c in self.candidates],
+            "baseline": self.baseline,
+            "with": list(self.with_),
+            "after": self.after,
+            "residual_structure": self.residual_structure.to_dict(),
+            "message": self.message,
+            "selected": list(self.selected),
+            "steps": [[c.to_dict() for c in s] for s in self.steps],
+            "parameter_shifts": self.shifts,
+            "diagnostics": self.views_before.to_dict(),
+            "diagnostics_after": self.views_after.to_dict() if self.views_after else None,
+            "data": self.data,
+        }
+
+
+def make_registry(model: str, effects_files: Sequence[str | Path] = ()) -> Registry:
+    reg = builtin_registry()
+    for f in effects_files:
+        load_effects_file(f, reg)
+    if not reg.for_model(model):
+        raise UsageError(f"no effects registered for model {model!r}")
+    return reg
+
+
+def parameter_shifts(before: State, after: State) -> list[dict[str, Any]]:
+    pb, pa = before.params(), after.params()
+    sb, sa = before.stderr(), after.stderr()
+    out = []
+    for k in pa:
+        row = {"name": k, "after": pa[k], "after_ci": [pa[k] - 1.96 * sa[k], pa[k] + 1.96 * sa[k]]}
+        if k in pb:
+            row.update({"before": pb[k], "before_ci": [pb[k] - 1.96 * sb[k], pb[k] + 1.96 * sb[k]],
+                        "shift": pa[k] - pb[k]})
+        else:
+            row.update({"before": None, "before_ci": None, "shift": None})
+        out.append(row)
+    return out
+
+
+def _fmt_pct(x: float) -> str:
+    return f"{100 * x:+.0f} %" if math.isfinite(x) else "n/a"
+
+
+def verdict_message(verdict: str, effect: str | None, cands: list[Candidate],
+                    rs: ResidualStructure, with_: list[str], before: dict, after: dict | None,
+                    unit: str, primary: str) -> str:
+    parts = []
+    if with_ and after is not None:
+        b, a = before["heldout_rmse"], after["heldout_rmse"]
+        ch = a / b - 1 if b and math.isfinite(b) and math.isfinite(a) else float("nan")
+        parts.append(f"with {' + '.join(with_)}: held-out {primary} RMSE {b:.3g} -> {a:.3g} {unit} "
+                     f"({_fmt_pct(ch)})")
+    if verdict == "missing-effect":
+        c = next(c for c in cands if c.name == effect)
+        parts.append(f"missing: {effect} (held-out RMSE {_fmt_pct(c.heldout_rmse_change)}); "
+                     f"add with --with {effect}")
+    elif verdict == "unexplained-structure":
+        names = ", ".join(rs.variables) or "the logged variables"
+        lead = f"after {effect}, " if effect else ""
+        parts.append(f"{lead}structure remains that no registered effect explains: the residual "
+                     f"depends on {names} (black-box r2_cv {rs.r2_cv:.2f}); write an effect for it "
+                     "(--effects-file)")
+    else:
+        tested = [c for c in cands if c.test_kind != "not-testable"]
+        best = max(tested, key=lambda c: c.heldout_gain, default=None)
+        tail = f" (best candidate {best.name}: held-out gain {100 * best.heldout_gain:+.1f} %)" if best else ""
+        rest = "the rest of the registry" if with_ else "the registry"
+        parts.append(f"no missing effect found in {rest}{tail}; no residual structure left "
+                     f"(black-box r2_cv {rs.r2_cv:.2f})" if math.isfinite(rs.r2_cv)
+                     else f"no missing effect found in {rest}{tail}")
+    return "; ".join(parts)
+
+
+UNITS = {"DP": "N", "T": "N*m", "W": "N", "current": "A"}
+
+
+def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
+             effects_files: Sequence[str | Path] = (), bootstrap: int = 0, seed: int = 0,
+             max_steps: int = 3, exact_cv: bool = False, adapter: ModelAdapter | None = None,
+             registry: Registry | None = None, dataset: Dataset | None = None,
+             **adapter_kw: Any) -> DiagnoseResult:
+    """Run the whole loop on loaded runs (``Log`` objects) for one model."""
+    adapter = adapter or get_adapter(model, **adapter_kw)
+    registry = registry or make_registry(model, effects_files)
+    ds = dataset or adapter.dataset(list(logs))
+    effects = registry.for_model(model)
+    forced: list[Effect] = []
+    for name in with_:
+        e = registry.get(model, name)
+        if e.name in {f.name for f in forced}:
+            raise UsageError(f"--with {name} given twice")
+        forced.append(e)
+    sel = forward_select(adapter, ds, effects, forced, max_steps=max_steps, exact_cv=exact_cv)
+    if bootstrap and sel.steps:
+        before = sel.forced or sel.base
+        bootstrap_maxt(ds, before, sel.steps[0], bootstrap, seed=seed)
+    # Each candidate's row: from the step it was selected in, else its last screening.
+    last: dict[str, Candidate] = {}
+    for scr in sel.steps:
+        for c in scr.candidates:
+            if c.name not in last or not last[c.name].accepted:
+                last[c.name] = c
+    order = [e.name for e in effects if e.name not in {f.name for f in forced}]
+    cands = [last[n] for n in order if n in last]
+    cands.sort(key=lambda c: (not c.accepted, -(c.heldout_gain if math.isfinite(c.heldout_gain) else -9)))
+    e_final = primary_residual(sel.final, ds)
+    rs = residual_structure(adapter, ds, e_final, seed=seed)
+    effect = sel.selected[0] if sel.selected else None
+    if rs.present:
+        verdict = "unexplained-structure"
+    elif sel.selected:
+        verdict = "missing-effect"
+    else:
+        verdict = "no-missing-effect"
+    base_sum = summary(sel.base, ds)
+    after_sum = summary(sel.forced, ds) if sel.forced is not None else None
+    unit = UNITS.get(ds.primary, "")
+    msg = verdict_message(verdict, effect, cands, rs, list(with_), base_sum, after_sum, unit, ds.primary)
+    vb = residual_views(adapter, ds, primary_residual(sel.base, ds), sel.base.names, sel.base.cov,
+                        sel.base.fit.x, sel.base.fit.at_bound)
+    va = None
+    shifts: list[dict[str, Any]] = []
+    if sel.forced is not None:
+        va = residual_views(adapter, ds, primary_residual(sel.forced, ds), sel.forced.names,
+                            sel.forced.cov, sel.forced.fit.x, sel.forced.fit.at_bound)
+        shifts = parameter_shifts(sel.base, sel.forced)
+    data = {"n_samples": ds.n, "n_runs": ds.n_runs, "folds": ds.fold_kind,
+            "n_folds": len(ds.folds), "outputs": list(ds.outputs), "primary": ds.primary,
+            "primary_unit": unit, "notes": list(ds.notes),
+            "weights": {o: float(w) for o, w in sel.base.weights.items()},
+            "context": {k: (v.to_dict() if hasattr(v, "to_dict") else v)
+                        for k, v in adapter.context.items()},
+            "horizon": "static (each sample predicted from its own inputs)",
+            "heldout": "leave-one-run-out" if ds.fold_kind == "leave-one-run-out"
+            else "time blocks with gaps"}
+    return DiagnoseResult(model, verdict, effect, cands, base_sum, list(with_), after_sum, rs, msg,
+                          list(sel.selected), [s.candidates for s in sel.steps], vb, va, shifts,
+                          data, ds, sel, adapter)
+
+
+def list_effects(model: str | None = None, effects_files: Sequence[str | Path] = ()) -> list[Effect]:
+    reg = builtin_registry()
+    for f in effects_files:
+        load_effects_file(f, reg)
+    models = [model] if model else ["soil", "drawbar", "mcr"]
+    out: list[Effect] = []
+    for m in models:
+        if m not in ("soil", "drawbar", "mcr"):
+            raise UsageError(f"--model must be soil, drawbar or mcr, not {m!r}")
+        out.extend(reg.for_model(m))
+    return out
