@@ -19,6 +19,7 @@ from . import simulate_vibration as _simulate_vibration  # noqa: F401,E402
 from . import simulate_robot as _simulate_robot  # noqa: F401,E402
 from . import report as _report  # noqa: F401,E402
 from . import batch as _batch  # noqa: F401,E402
+from . import diagnose as _diagnose  # noqa: F401,E402
 
 
 def _version(value: bool) -> None:
