@@ -105,3 +105,23 @@ def test_calibration_file_round_trip_and_tamper(tmp_path):
     p.write_text("{not json")
     with pytest.raises(ModelFileError):
         db.load_calibration(p)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None)
+@given(key=st.sampled_from(["k1", "k2", "k3", "version", "format", "wheel_radius", "n_samples", "sha256"]),
+       value=st.one_of(st.none(), st.integers(-5, 5), st.floats(allow_nan=False, allow_infinity=False),
+                       st.text(max_size=5)))
+def test_any_edit_of_a_calibration_is_rejected_cleanly(tmp_path_factory, key, value):
+    cal = db.calibrate(np.array([1.0, 2, 3, 4, 5]), np.array([50.0, 60, 40, 80, 30]),
+                       np.array([0.1, 0.2, 0.3, 0.25, 0.15]), np.array([3.0, 5, 8, 6, 4]), R, B)
+    doc = db.calibration_document(cal)
+    if doc.get(key) == value:
+        return
+    doc[key] = value
+    p = tmp_path_factory.mktemp("cal") / "c.json"
+    p.write_text(json.dumps(doc))
+    with pytest.raises(ModelFileError):
+        db.load_calibration(p)
