@@ -1,6 +1,6 @@
 """Ingest benchmark: terrainctl vs rosbags' plain iterate-and-deserialize.
 
-Writes a ROS 2 bag with mcap storage and a ROS 1 bag, each with 200k sensor_msgs/Imu
+Writes a ROS 2 bag with mcap storage, a ROS 1 bag and a bare ROS 2 .mcap file, each with 200k sensor_msgs/Imu
 (/imu/data, 200 Hz) and 100k sensor_msgs/JointState (/joint_states, 100 Hz, 2 wheels), then
 times (best of --repeat runs):
   baseline: rosbags AnyReader over the same two topics, deserializing every message;
@@ -93,13 +93,17 @@ def main() -> None:
     work = a.keep or Path(tempfile.mkdtemp(prefix="terrainctl-bench-"))
     work.mkdir(parents=True, exist_ok=True)
     log = make_log(a.imu, a.joints)
-    bags = {"ros2 mcap bag": work / "bench_ros2_mcap", "ros1 bag": work / "bench.bag"}
+    bags = {"ros2 mcap bag": work / "bench_ros2_mcap", "ros1 bag": work / "bench.bag",
+            "bare mcap": work / "bench.mcap"}
     t0 = time.perf_counter()
     if not bags["ros2 mcap bag"].exists():
         write_ros2_mcap_bag(log, bags["ros2 mcap bag"])
     if not bags["ros1 bag"].exists():
         from terrainctl.io.ros_write import write_ros
         write_ros(log, bags["ros1 bag"], "bag")
+    if not bags["bare mcap"].exists():
+        from terrainctl.io.ros_write import write_ros
+        write_ros(log, bags["bare mcap"], "mcap")
     print(f"wrote {a.imu} Imu + {a.joints} JointState messages per bag in "
           f"{time.perf_counter() - t0:.1f} s ({work})")
     try:

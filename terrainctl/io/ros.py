@@ -372,9 +372,16 @@ def _open_mcap(path: Path, msg_types: dict) -> _Source:
         conn.handle = cid
         conns.append(conn)
 
+    damaged = [0]
+
     def iterate(selected: list[_Conn]) -> Iterator[tuple[_Conn, int, bytes]]:
         by_id = {c.handle: c for c in selected}
         if not by_id:
+            return
+        if summary is not None and summary.chunk_indexes:
+            yield from _mcap_chunks(fh, summary, by_id, damaged)
+            if damaged[0]:
+                warnings.append(f"{path.name}: {damaged[0]} damaged chunk(s) skipped; partial read")
             return
         topics = sorted({c.topic for c in selected})
         for _schema, channel, msg in reader.iter_messages(topics=topics, log_time_order=False):
@@ -386,6 +393,31 @@ def _open_mcap(path: Path, msg_types: dict) -> _Source:
         fh.close()
 
     return _Source(path, detect.MCAP, conns, duration, iterate, close, warnings)
+
+
+def _mcap_chunks(fh: Any, summary: Any, by_id: dict, damaged: list[int]
+                 ) -> Iterator[tuple[_Conn, int, bytes]]:
+    """Messages of the selected channels, one chunk at a time in file order (the mcap reader's
+    own iterator queues every message of the file first: 10x the output in memory)."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import breakup_chunk
+    wanted = set(by_id)
+    for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        if ci.message_index_offsets and not wanted & set(ci.message_index_offsets):
+            continue
+        try:
+            fh.seek(ci.chunk_start_offset + 1 + 8)
+            chunk = Chunk.read(ReadDataStream(fh))
+            records = breakup_chunk(chunk)
+        except Exception:  # noqa: BLE001 - damaged chunk: skip it, keep the rest
+            damaged[0] += 1
+            continue
+        for rec in records:
+            if isinstance(rec, Message):
+                c = by_id.get(rec.channel_id)
+                if c is not None:
+                    yield c, rec.log_time, rec.data
 
 
 def _mcap_conn(ch: Any, schema: Any, enc: str, stores: dict, msg_types: dict,
