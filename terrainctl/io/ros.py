@@ -26,11 +26,11 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from ..channels import CHANNELS
-from ..errors import InputError, ProfileError
+from ..errors import InputError
 from ..log import Log, TopicInfo
 from . import detect
-from .fieldpath import (FieldMissing, FieldPath, Selection, normalize_type, parse_field_path,
-                        resolve, select_mappings, to_float, types_equal, validate_mappings)
+from .fieldpath import (FieldMissing, Selection, normalize_type, parse_field_path,
+                        resolve, select_mappings, to_float, validate_mappings)
 from .profiles import Profile, builtin_profiles, load_profile
 from .rawlayout import Layout, LayoutError, column, int_column, walk
 

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ..channels import CHANNELS, WHEELS
+from ..channels import WHEELS
 from ..errors import InputError, UsageError
 from ..log import Log
 from .atomic import atomic_path
