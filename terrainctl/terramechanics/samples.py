@@ -163,6 +163,11 @@ def concat_samples(parts: Sequence[TestbedSamples]) -> TestbedSamples:
     for p in parts[1:]:
         if not (np.isclose(p.wheel.radius, w0.radius) and np.isclose(p.wheel.width, w0.width)):
             raise UsageError(f"logs use different wheels ({w0} vs {p.wheel}); fit them separately")
+    # Run labels restart in every log (run01, ...): qualify them so runs stay distinct groups.
+    labels = [p.label for p in parts]
+    qualify = len(set(labels)) == len(labels)
+    runs = [np.array([f"{p.label}:{r}" if qualify else f"{k}:{r}" for r in p.run], dtype=object)
+            for k, p in enumerate(parts)]
     has_dp = all(p.dp is not None for p in parts)
     has_temp = all(p.temperature is not None for p in parts)
     cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
@@ -172,7 +177,7 @@ def concat_samples(parts: Sequence[TestbedSamples]) -> TestbedSamples:
             dropped[k] = dropped.get(k, 0) + v
     return TestbedSamples(t=cat("t"), W=cat("W"), T=cat("T"), z=cat("z"), omega=cat("omega"),
                           V=cat("V"), slip=cat("slip"), theta1=cat("theta1"),
-                          dp=cat("dp") if has_dp else None, run=cat("run"), wheel=w0,
+                          dp=cat("dp") if has_dp else None, run=np.concatenate(runs), wheel=w0,
                           label=", ".join(p.label for p in parts),
                           torque_source=parts[0].torque_source,
                           n_total=sum(p.n_total for p in parts), n_kept=sum(p.n_kept for p in parts),

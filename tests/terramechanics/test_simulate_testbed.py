@@ -152,3 +152,28 @@ def test_bearing_capacity_and_bulldozing_sanity():
     simple = fx.bulldozing_resistance_simple(z, 1000.0, math.radians(30), 15000.0, 0.1)
     assert full[0] == 0 and simple[0] == 0
     assert np.all(np.diff(full) > 0) and np.all(np.diff(simple) > 0)
+
+
+@pytest.mark.parametrize("fmt,name", [("mcap", "tb.mcap"), ("mcap-json", "tb.json.mcap"),
+                                      ("bag", "tb.bag"), ("ros2", "tb_ros2")])
+def test_every_format_reads_back_to_the_same_samples(tmp_path, fmt, name):
+    from terrainctl.terramechanics.samples import testbed_samples
+    log, truth = simulate_testbed("sandy_loam", seed=2, loads=(40.0, 90.0), duration=8)
+    path = tmp_path / name
+    write_log(log, path, fmt, truth=truth)
+    back = load_log([path])
+    a, b = testbed_samples(log), testbed_samples(back)
+    assert b.n == a.n
+    for k in ("W", "T", "z", "slip", "dp"):
+        assert np.allclose(getattr(b, k), getattr(a, k), rtol=1e-6, atol=1e-9)
+    assert sorted(set(b.run)) == ["run01", "run02"]
+
+
+def test_runs_of_several_logs_stay_distinct():
+    from terrainctl.terramechanics.samples import concat_samples, testbed_samples
+    a, _ = simulate_testbed("sandy_loam", seed=2, loads=(40.0,), duration=5)
+    b, _ = simulate_testbed("sandy_loam", seed=3, loads=(60.0,), duration=5)
+    a.run, b.run = "A", "B"
+    s = concat_samples([testbed_samples(a), testbed_samples(b)])
+    assert sorted(set(s.run)) == ["A:run01", "B:run01"]
+    assert s.n == 100 and s.n_total == 100
