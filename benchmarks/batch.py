@@ -122,6 +122,7 @@ def main() -> None:
             return time.perf_counter() - t0
 
         cpu: dict[int, float] = {}
+        own_ms: list[float] = []
 
         def batch(workers: int) -> float:
             out = tmp / f"out{workers}"
@@ -134,6 +135,10 @@ def main() -> None:
                                for a, b in ((r0s, r1s), (r0c, r1c)))
             if code != 0:
                 print(f"warning: batch exited {code}", file=sys.stderr)
+            if workers == 1:
+                import pandas as pd
+                inside = float(pd.read_parquet(tmp / "t1.parquet")["duration_s"].sum())
+                own_ms.append(1e3 * (t - inside) / len(logs))
             return t
 
         t_direct = min(direct() for _ in range(a.repeat))
@@ -145,9 +150,12 @@ def main() -> None:
         print(f"batch, 2 workers: {t2:.2f} s wall, {cpu[2]:.2f} s CPU (parallelism {cpu[2] / t2:.2f})")
         speed = t1 / t2
         over = 1e3 * (t1 - t_direct) / n
+        own = min(own_ms)
+        print(f"batch-layer time per log, measured inside the 1-worker run (wall - time spent in "
+              f"the commands): {own:.1f} ms (target < 50 ms) {'PASS' if own < 50 else 'MISS'}")
         print(f"speedup 2 workers over 1: {speed:.2f}x (target >= 1.7x) "
               f"{'PASS' if speed >= 1.7 else 'MISS'}")
-        print(f"batch-layer overhead per log: {over:.1f} ms (target < 50 ms) "
+        print(f"batch-layer overhead per log vs a direct loop: {over:.1f} ms (target < 50 ms) "
               f"{'PASS' if over < 50 else 'MISS'}")
         print(f"2-worker efficiency vs ideal direct/2: {t_direct / 2 / t2:.2f}")
     finally:
