@@ -409,3 +409,32 @@ def _write_ros2(streams: list[_Stream], path: Path) -> None:
         conns = _connections(streams, lambda s: w.add_connection(s.topic, s.msgtype, typestore=ts))
         for si, row in _order(streams):
             w.write(conns[si], int(streams[si].t_ns[row]), payloads[si][row])
+
+
+def written_as() -> list[tuple[str, str, str, str, str]]:
+    """(channel, SI unit, topic, message type, field path) for every canonical channel, as
+    write_ros lays them out (the table in docs/profiles.md is generated from this)."""
+    from ..channels import CHANNELS
+    log = Log(channels={}, format="", paths=[])
+    for n, spec in CHANNELS.items():
+        v = np.array(["a", "b"], dtype=object) if spec.kind == "label" else np.zeros(2)
+        log.add(n, np.array([1.0, 2.0]), v)
+    rows = []
+    rev = {v: k for k, v in JOINT_NAMES.items()}
+    for s in plan_streams(log):
+        if s.labels is not None:
+            rows.append((s.topic[1:], "", s.topic, s.msgtype, "data"))
+            continue
+        for path in s.columns:
+            if s.msgtype.endswith("JointState"):
+                arr, i = path
+                w = rev[s.overrides[("name",)][i]]
+                ch = ("wheel_omega_" if arr == "velocity" else "motor_current_") + w
+                field_path = f"{arr}[name={s.overrides[('name',)][i]}]"
+            else:
+                table = {**{v: k for k, v in IMU_FIELDS.items()}, **{v: k for k, v in ODOM_FIELDS.items()},
+                         **{v: k for k, v in CMD_FIELDS.items()}}
+                ch = table.get(path, s.topic[1:])
+                field_path = ".".join(str(p) for p in path)
+            rows.append((ch, CHANNELS[ch].unit, s.topic, s.msgtype, field_path))
+    return sorted(rows)
