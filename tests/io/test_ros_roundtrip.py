@@ -117,3 +117,23 @@ def test_writer_leaves_no_partial_file_on_error(tmp_path):
     with pytest.raises(InputError):
         write_log(bad, out, "mcap")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("kind", ["mcap", "bag", "ros2"])
+def test_simulated_log_starting_at_zero(kind, tmp_path):
+    log = full_log(t0=0.0, n=50)
+    back = load_log([write_fixture(log, tmp_path, kind)])
+    assert_same_channels(log, back)
+    assert back.warnings == []
+    assert back["gyro_z"].t[0] == 0.0
+
+
+def test_gyro_in_degrees_warning_for_a_bag(tmp_path):
+    from terrainctl.log import Log
+    log = Log(channels={}, format="x", paths=[])
+    t = 10 + np.arange(100) * 0.01
+    log.add("gyro_z", t, 120.0 * np.sin(t))   # deg/s values logged as if rad/s
+    p = write_fixture(log, tmp_path, "bag")
+    r = CliRunner().invoke(app, ["info", str(p), "--json"])
+    assert r.exit_code == 0
+    assert any("deg/s" in w and "gyro_z" in w for w in json.loads(r.stdout)["warnings"])
