@@ -1,0 +1,56 @@
+"""BorealTC (real Husky data): leave-one-run-out accuracy per method and of the SVM baseline.
+
+Slow; skips when ../shared/data/borealtc is absent. Floors sit a few points below the accuracies
+measured for docs/classify.md (chance over five terrains is 20 %)."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import replace
+
+import pytest
+
+from terrainctl.classify.pipeline import TrainOptions, features_for, leave_one_run_out
+from terrainctl.io import load_runs
+
+pytestmark = pytest.mark.slow
+
+IMU6 = ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")
+PRO = ("motor_current_l", "motor_current_r", "wheel_speed_l", "wheel_speed_r")
+
+
+@pytest.fixture(scope="module")
+def runs(borealtc_dir):
+    paths = sorted(p for p in borealtc_dir.glob("*/*.csv") if p.parent.name != "MIXED")
+    return load_runs(paths)
+
+
+@pytest.mark.parametrize("name,opts,floor,floor_smoothed", [
+    ("svm baseline", TrainOptions(method="svm", segment_s=5.0, channels=IMU6, spacing_hz=2.0), 0.72, 0.78),
+    ("svm + stats", TrainOptions(method="svm", segment_s=5.0, channels=IMU6, spacing_hz=2.0, stats_channels=PRO), 0.78, 0.83),
+    ("vibration", TrainOptions(method="vibration", segment_s=5.0, channels=IMU6, spacing_hz=2.0), 0.45, 0.58),
+    ("tic", TrainOptions(method="tic", segment_m=1.0), 0.40, 0.45),
+])
+def test_borealtc_leave_one_run_out(runs, name, opts, floor, floor_smoothed):
+    warnings.simplefilter("ignore")
+    opts = replace(opts, label_from="dirname")
+    feats = features_for(runs, opts)
+    assert len({f.y[0] for f in feats}) == 5
+    ev, _, _ = leave_one_run_out(feats, opts)
+    evs, _, _ = leave_one_run_out(feats, replace(opts, smooth=0.9))
+    print(f"\n{name}: LORO accuracy {ev.accuracy:.3f} (unknown {ev.unknown_rate:.3f}), smoothed {evs.accuracy:.3f}")
+    print(ev.table())
+    assert ev.accuracy >= floor
+    assert evs.accuracy >= floor_smoothed
+    if opts.method == "vibration":
+        # the voting returns fewer wrong labels than answers: most of its misses are "unknown"
+        assert ev.unknown_rate > 0.1
+
+
+def test_borealtc_mcr_windows(runs):
+    pytest.importorskip("terrainctl.mcr.features")
+    opts = TrainOptions(method="mcr", mcr_window_s=10.0, label_from="dirname")
+    feats = features_for(runs, opts)
+    ev, _, _ = leave_one_run_out(feats, opts)
+    print(f"\nmcr: {ev.n} windows with turning, LORO accuracy {ev.accuracy:.3f}")
+    assert ev.n >= 5 and ev.accuracy >= 0.5
