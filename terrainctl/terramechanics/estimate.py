@@ -19,6 +19,7 @@ fitted in transformed coordinates and their intervals mapped back.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 from typing import Any, Optional, Sequence
 
@@ -42,6 +43,7 @@ FIT_BOUNDS = {
     "c2": (-0.3, 0.6),
 }
 Z95 = 1.959963984540054
+STAGE_A_SAMPLES = 600
 
 
 @dataclass(frozen=True)
@@ -127,6 +129,16 @@ def _lag1(x: np.ndarray, groups: np.ndarray) -> float:
     return num / den if den > 0 else 0.0
 
 
+def _single_thread_blas():
+    """Small dense problems (a 7000 x 7 SVD per iteration) run 10-60x slower when OpenBLAS
+    spreads them over threads on a busy machine; one thread is always fastest here."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: np.ndarray,
                         wheel: Wheel, dp: Optional[np.ndarray] = None, *,
                         fit: Optional[Sequence[str]] = None, fixed: Optional[dict[str, float]] = None,
@@ -135,7 +147,16 @@ def estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: 
     """Fit the Wong–Reece parameters to per-sample W, T (and DP) at measured theta1, slip.
 
     ``fit`` names the free parameters (default: all seven of PARAMS); ``fixed`` gives SI values
-    for the others (defaults k = 0.025 m, c1 = 0.43, c2 = 0.32 when not fitted)."""
+    for the others (defaults k = 0.025 m, c1 = 0.4, c2 = 0.15 when neither fitted nor given)."""
+    with _single_thread_blas():
+        return _estimate_wong_reece(W, T, theta1, slip, wheel, dp, fit=fit, fixed=fixed,
+                                    start=start, groups=groups, nodes=nodes, max_nfev=max_nfev)
+
+
+def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: np.ndarray,
+                         wheel: Wheel, dp: Optional[np.ndarray], *, fit: Optional[Sequence[str]],
+                         fixed: Optional[dict[str, float]], start: Optional[dict[str, float]],
+                         groups: Optional[np.ndarray], nodes: int, max_nfev: int) -> WongReeceEstimate:
     W, T, th1, i = (np.asarray(a, dtype=np.float64) for a in (W, T, theta1, slip))
     use_dp = dp is not None and np.all(np.isfinite(dp))
     DP = np.asarray(dp, dtype=np.float64) if use_dp else None
@@ -188,14 +209,17 @@ def estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: 
     def rms(a: np.ndarray) -> float:
         return float(np.sqrt(np.mean(a * a)))
 
-    # Stage A: measured theta1 as input, residuals in W, T, DP (cheap; a good start).
+    # Stage A: measured theta1 as input, residuals in W, T, DP (cheap; only a start, so on at
+    # most STAGE_A_SAMPLES evenly spread samples).
+    sub = np.unique(np.linspace(0, n_s - 1, min(n_s, STAGE_A_SAMPLES)).round().astype(int))
     outs_a = ("W", "T", "DP") if use_dp else ("W", "T")
-    meas_a = {"W": W, "T": T, "DP": DP}
+    meas_a = {"W": W[sub], "T": T[sub], "DP": DP[sub] if use_dp else None}
     scales_a = {o: max(0.02 * rms(meas_a[o]), 1e-9) for o in outs_a}
 
     def resid_a(x: np.ndarray) -> np.ndarray:
-        w, t, d = predict(x)
-        pred = {"W": w, "T": t, "DP": d}
+        d = params_of(x)
+        w, t, dd = wheel_forces(th1[sub], i[sub], _soil(d), wheel, d["c1"], d["c2"], nodes=nodes)
+        pred = {"W": w, "T": t, "DP": dd}
         return np.concatenate([(pred[o] - meas_a[o]) / scales_a[o] for o in outs_a])
 
     sol = least_squares(resid_a, x0, bounds=(lo, hi), x_scale="jac", method="trf",

@@ -97,7 +97,28 @@ def wheel_forces(theta1: Any, slip: Any, soil: SoilLike, wheel: Wheel, c1: Any, 
     coh, tphi, kk = flat(p["c"]), np.tan(flat(p["phi"])), flat(p["k"])
     scale = flat(shear_scale)
 
-    thm = np.clip((flat(c1) + flat(c2) * i) * th1, th2, th1)
+    cc1, cc2 = flat(c1), flat(c2)
+    W = np.empty(size)
+    T = np.empty(size)
+    DP = np.empty(size)
+    # Blocks of CHUNK samples keep the (samples x nodes) temporaries in cache: ~2.5x faster
+    # than one pass over 10 000 samples.
+    for lo in range(0, size, CHUNK):
+        sl = slice(lo, min(lo + CHUNK, size))
+        W[sl], T[sl], DP[sl] = _forces_flat(th1[sl], i[sl], th2[sl], rs[sl], n[sl], kc[sl],
+                                            kphi[sl], coh[sl], tphi[sl], kk[sl], scale[sl],
+                                            cc1[sl], cc2[sl], r, b, nodes)
+    return W.reshape(shape), T.reshape(shape), DP.reshape(shape)
+
+
+CHUNK = 512
+
+
+def _forces_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray, n: np.ndarray,
+                 kc: np.ndarray, kphi: np.ndarray, coh: np.ndarray, tphi: np.ndarray,
+                 kk: np.ndarray, scale: np.ndarray, c1: np.ndarray, c2: np.ndarray, r: float,
+                 b: float, nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    thm = np.clip((c1 + c2 * i) * th1, th2, th1)
     x, w = _gauss(nodes)
     # Front [theta_m, theta1] and rear [theta2, theta_m] on one (size, 2m) grid.
     front = thm[:, None] + (th1 - thm)[:, None] * x[None, :]
@@ -106,21 +127,22 @@ def wheel_forces(theta1: Any, slip: Any, soil: SoilLike, wheel: Wheel, c1: Any, 
     wt = np.concatenate([(thm - th2)[:, None] * w[None, :], (th1 - thm)[:, None] * w[None, :]], axis=1)
 
     m = x.size
+    cos_t, sin_t = np.cos(th), np.sin(th)
     span_rear = np.where(thm > th2, thm - th2, 1.0)
     th_eq = th1[:, None] - (rear - th2[:, None]) * ((th1 - thm) / span_rear)[:, None]
-    arg = np.concatenate([np.cos(th_eq), np.cos(front)], axis=1) - np.cos(th1)[:, None]
+    arg = np.concatenate([np.cos(th_eq), cos_t[:, m:]], axis=1) - np.cos(th1)[:, None]
     np.maximum(arg, 0.0, out=arg)
     modulus = (kc / b + kphi) * r ** n
-    sigma = modulus[:, None] * arg ** n[:, None]
-    jdisp = rs[:, None] * (th1[:, None] - th) - r * (1.0 - i)[:, None] * (np.sin(th1)[:, None] - np.sin(th))
+    # One exponent for all samples is the usual case, and a scalar power is ~3x faster.
+    powed = arg ** n[0] if np.all(n == n[0]) else arg ** n[:, None]
+    sigma = modulus[:, None] * powed
+    jdisp = rs[:, None] * (th1[:, None] - th) - r * (1.0 - i)[:, None] * (np.sin(th1)[:, None] - sin_t)
     tau = (coh[:, None] + sigma * tphi[:, None]) * (-np.expm1(-jdisp / kk[:, None])) * scale[:, None]
-    del m
 
-    cos_t, sin_t = np.cos(th), np.sin(th)
     W = r * b * np.sum(wt * sigma * cos_t, axis=1) + rs * b * np.sum(wt * tau * sin_t, axis=1)
     DP = rs * b * np.sum(wt * tau * cos_t, axis=1) - r * b * np.sum(wt * sigma * sin_t, axis=1)
     T = rs ** 2 * b * np.sum(wt * tau, axis=1)
-    return W.reshape(shape), T.reshape(shape), DP.reshape(shape)
+    return W, T, DP
 
 
 THETA1_MIN = 1e-5      # rad: below this the wheel is on rigid ground for every practical load
