@@ -37,7 +37,7 @@ def _truth_soil(runs: list[Log]) -> dict[str, Any] | None:
 
 
 def run_fit_soil(runs: list[Log], opts: FitOptions) -> None:
-    s = _samples(runs, opts, min_samples=max(10, opts.window if opts.method == "linearized" else 10))
+    s = _samples(runs, opts, min_samples=10)
     r, b = s.wheel.radius, s.wheel.width
     lin = estimate_linearized(s.W, s.T, s.theta1, s.slip, r, b, theta_m=opts.theta_m,
                               c1=opts.c1, c2=opts.c2, shear_k=opts.shear_k, ridge=opts.ridge)

@@ -124,6 +124,12 @@ def estimate_linearized(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: 
     v = rows.valid
     x, cond, cov, rms = solve_rows(rows.a_c[v], rows.a_tan[v], rows.rhs[v], ridge)
     c, tphi = float(x[0]), float(x[1])
+    # Coloured sensor noise: inflate the i.i.d. covariance by the AR(1) factor of the residuals
+    # (in sample order), as the full estimator does.
+    res = rows.rhs[v] - (rows.a_c[v] * c + rows.a_tan[v] * tphi)
+    e = res - res.mean()
+    rho = float(np.clip((e[1:] @ e[:-1]) / (e @ e), 0.0, 0.98)) if e.size > 2 and e @ e > 0 else 0.0
+    cov = cov * (1 + rho) / (1 - rho)
     sd_c, sd_t = float(np.sqrt(max(cov[0, 0], 0))), float(np.sqrt(max(cov[1, 1], 0)))
     phi = float(np.arctan(tphi))
     ci_phi = (float(np.arctan(tphi - 1.96 * sd_t)), float(np.arctan(tphi + 1.96 * sd_t)))
@@ -131,7 +137,10 @@ def estimate_linearized(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: 
                               n_samples=int(np.count_nonzero(v)), ridge=ridge,
                               ci_c=(c - 1.96 * sd_c, c + 1.96 * sd_c), ci_phi=ci_phi,
                               theta_m=theta_m, shear_k=shear_k, residual_rms=rms,
-                              extra={"ci_method": "i.i.d. least-squares covariance s^2 (A^T A)^-1, 95 % normal"})
+                              extra={"ci_method": ("least-squares covariance s^2 (A^T A)^-1 inflated by the AR(1) "
+                                                 "factor (1+rho)/(1-rho) of the residuals; 95 % normal; "
+                                                 "excludes the linearization bias"),
+                                   "ar1_rho": rho})
 
 
 @dataclass(frozen=True)
