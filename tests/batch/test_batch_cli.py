@@ -177,3 +177,14 @@ def test_log_placeholder_in_option_values(small_logs):
     job = Job(key="site__log07", inputs=("a.csv",), command="fit",
               args=("--model", "mcr", "--plot", "plots/{log}"))
     assert job.argv() == ["fit", "a.csv", "--model", "mcr", "--plot", "plots/site__log07", "--json"]
+
+
+@pytest.mark.slow
+def test_dask_scheduler_local_with_worker_processes(small_logs):
+    pytest.importorskip("distributed")
+    res = runner.invoke(app, ["batch", "info", *map(str, small_logs), "--executor", "dask",
+                              "--scheduler", "local", "-j", "2"])
+    assert res.exit_code == 0, res.stderr
+    recs = _ndjson(res.stdout)
+    assert sorted(r["log"] for r in recs) == ["log00", "log01", "log02", "log03"]
+    assert {r["status"] for r in recs} == {"ok"}
