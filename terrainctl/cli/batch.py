@@ -76,6 +76,9 @@ def batch_cmd(
 
     Inputs: globs/paths, --manifest FILE, or '-' to read paths from stdin. A failing log is
     reported and the others go on; the exit code is the number of failed logs (capped at 125).
+    Per-log outputs and resuming with --out-dir; "{log}" in an option value is the log's name.
+
+    Example: terrainctl batch fit --model mcr 'logs/*.mcap' -j 4 --out-dir fits --table fits.parquet
     """
     from ..batch import (FAILED, SKIPPED, collect_inputs, exit_code_for, plan_jobs, run_jobs,
                          write_table)
