@@ -16,6 +16,14 @@ from terrainctl.simulate.robot import simulate_robot
 GOAL_S = 2.0
 
 
+def _load() -> str:
+    try:
+        with open("/proc/loadavg") as fh:
+            return fh.read().split()[0]
+    except OSError:
+        return "n/a"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
@@ -27,11 +35,12 @@ def main() -> None:
                                 effects=[("gyro-bias", {}), ("speed-dependence", {})])
     t_sim = time.perf_counter() - t0
     n = log["gyro_z"].n
-    times = []
+    times, cpu = [], []
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = analyze_mcr(log)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     best = min(times)
     e = res.fits.exponential
     print(f"log: {log.duration_s:.0f} s, {n} gyro samples at 100 Hz, "
@@ -41,6 +50,8 @@ def main() -> None:
     print(f"MCR analysis time: best {best:.3f} s of {args.repeat} "
           f"(all: {', '.join(f'{x:.3f}' for x in times)}); goal {GOAL_S:.1f} s; "
           f"ratio {best / GOAL_S:.2f} of the goal -> {'PASS' if best < GOAL_S else 'FAIL'}")
+    print(f"CPU time of this process: best {min(cpu):.3f} s (the machine is shared: wall time "
+          f"includes waiting for a core; load average {_load()})")
 
 
 if __name__ == "__main__":

@@ -234,18 +234,20 @@ def analyze_mcr(logs: Log | Iterable[Log], side: str = "both", kind: str = "auto
         fallback_rows = (sm["segment"].to_numpy() < 0) | ~np.isfinite(sp)
         sp = np.where(fallback_rows, sm["speed"].to_numpy(dtype=float), sp)
         gi = np.where(np.isfinite(sp), np.argmin(np.abs(sp[:, None] - centres[None, :]), axis=1), -1)
+        slip_speed = np.array([seg_speed.get((ru, p.segment), np.nan) for ru, p in all_slip])
+        slip_gi = (np.argmin(np.abs(slip_speed[:, None] - centres[None, :]), axis=1)
+                   if slip_speed.size else np.zeros(0, dtype=int))
         for k, c in enumerate(centres):
             sel = gi == k
             if sel.sum() < 8:
                 continue
-            slip_k = [(ru, p) for ru, p in all_slip
-                      if np.argmin(np.abs(seg_speed.get((ru, p.segment), np.nan) - centres)) == k]
+            slip_k = [sp_ for sp_, g_ in zip(all_slip, slip_gi) if g_ == k]
             by_speed.append({"speed": float(c), **_group_fit(sm[sel], slip_k)})
     by_terrain: list[dict[str, Any]] = []
     single = sm["terrain"].nunique() == 1
     for terr, g in sm.groupby("terrain", sort=True):
         if single:  # the pooled fit is the terrain's fit: do not fit it twice
-            by_terrain.append({"terrain": str(terr), "runs": sorted(set(g["run"])),
+            by_terrain.append({"terrain": str(terr), "runs": sorted(g["run"].unique().tolist()),
                                "segments": int(len(g.loc[g["segment"] >= 0, ["run", "segment"]].drop_duplicates())),
                                "fits": pooled.to_dict(), "noise_std": pooled.noise_std,
                                "slip": [{"frequency_hz": p.frequency_hz, "omega_diff": p.omega_diff,
@@ -253,7 +255,7 @@ def analyze_mcr(logs: Log | Iterable[Log], side: str = "both", kind: str = "auto
                                "slip_features": slip_summary([p for _, p in all_slip])})
             continue
         slip_t = [(ru, p) for ru, p in all_slip if any(r.run == ru and r.terrain == terr for r in runs)]
-        by_terrain.append({"terrain": str(terr), "runs": sorted(set(g["run"])),
+        by_terrain.append({"terrain": str(terr), "runs": sorted(g["run"].unique().tolist()),
                            **_group_fit(g, slip_t)})
     n_segments = sum(len(r.data.segmentation.kept(include_after_rest)) for r in runs
                      if not r.data.fallback)

@@ -11,13 +11,25 @@ from ..errors import NotEnoughDataError
 from .models import mcr_cubic, mcr_exponential
 
 
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """Inner product without BLAS: OpenBLAS threads long dot products, and on a busy shared
+    machine its spinning threads cost more than the arithmetic."""
+    return float(np.einsum("i,i->", a, b))
+
+
+def _gram(a: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ik->jk", a, a)
+
+
 def fit_percent(y: np.ndarray, yhat: np.ndarray) -> float:
     """Normalised-RMSE fit in percent: 100 (1 - ||y - yhat|| / ||y - mean(y)||); 100 is perfect,
     0 is no better than the mean (the "fit %" of system identification)."""
-    den = float(np.linalg.norm(y - np.mean(y)))
+    dy = y - np.mean(y)
+    den = float(np.sqrt(_dot(dy, dy)))
     if den == 0.0:
         return float("nan")
-    return 100.0 * (1.0 - float(np.linalg.norm(y - yhat)) / den)
+    r = y - yhat
+    return 100.0 * (1.0 - float(np.sqrt(_dot(r, r))) / den)
 
 
 @dataclass(frozen=True)
@@ -55,6 +67,7 @@ class CubicFit:
 
 
 MIN_FIT_SAMPLES = 8
+SEARCH_SAMPLES = 20000
 
 
 def _clean(omega: np.ndarray, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -71,11 +84,13 @@ def _linear_given_k(w: np.ndarray, y: np.ndarray, k: float,
                     i0: float | None) -> tuple[float, float, float]:
     """(i_max, i0, SSE) minimising the squared error for a fixed K (the model is linear in
     i_max and i0 once K is fixed)."""
-    g = -np.expm1(-w / k)
+    # |w|/k is capped: beyond 40 the exponential is below 1e-17 of one, and letting it run
+    # into the denormal range makes exp() two orders of magnitude slower
+    g = -np.expm1(-np.minimum(w / k, 40.0))
     if i0 is None:
         n = float(w.size)
         sg, sy = float(g.sum()), float(y.sum())
-        sgg, sgy = float(g @ g), float(g @ y)
+        sgg, sgy = _dot(g, g), _dot(g, y)
         det = n * sgg - sg * sg
         if det <= 1e-12 * n * max(sgg, 1e-300):
             a, b = 0.0, sy / n
@@ -84,11 +99,11 @@ def _linear_given_k(w: np.ndarray, y: np.ndarray, k: float,
             b = (sgg * sy - sg * sgy) / det
     else:
         yy = y - i0
-        sgg = float(g @ g)
-        a = float(g @ yy) / sgg if sgg > 0 else 0.0
+        sgg = _dot(g, g)
+        a = _dot(g, yy) / sgg if sgg > 0 else 0.0
         b = float(i0)
     r = y - b - a * g
-    return a, b, float(r @ r)
+    return a, b, _dot(r, r)
 
 
 def fit_mcr_exponential(omega: np.ndarray, current: np.ndarray,
@@ -106,18 +121,36 @@ def fit_mcr_exponential(omega: np.ndarray, current: np.ndarray,
     if wmax <= 0:
         raise NotEnoughDataError("no turning in the MCR samples (all rates are zero)")
     lo, hi = np.log(max(wmax * 1e-3, 1e-4)), np.log(min(wmax * 50.0, 100.0))
+    # locate K on a regular subsample (hours of 100 Hz data hold far more samples than the
+    # three parameters need), then polish on all samples below
+    stride = max(1, w.size // SEARCH_SAMPLES)
+    ws, ys = w[::stride], y[::stride]
     grid = np.linspace(lo, hi, 12)
-    sse = np.array([_linear_given_k(w, y, float(np.exp(x)), i0)[2] for x in grid])
+    sse = np.array([_linear_given_k(ws, ys, float(np.exp(x)), i0)[2] for x in grid])
     j = int(np.argmin(sse))
     a_lo, a_hi = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
-    opt = minimize_scalar(lambda x: _linear_given_k(w, y, float(np.exp(x)), i0)[2],
+    opt = minimize_scalar(lambda x: _linear_given_k(ws, ys, float(np.exp(x)), i0)[2],
                           bounds=(a_lo, a_hi), method="bounded",
                           options={"xatol": 1e-5})
     x_best = float(opt.x) if opt.fun <= sse[j] else float(grid[j])
+    if stride > 1:
+        # a few secant steps on d SSE / d log K with all samples
+        f = lambda x: _linear_given_k(w, y, float(np.exp(x)), i0)[2]  # noqa: E731
+        hstep = 1e-3
+        for _ in range(4):
+            f0, fp, fm = f(x_best), f(x_best + hstep), f(x_best - hstep)
+            curv = (fp - 2 * f0 + fm) / hstep ** 2
+            if not curv > 0:
+                break
+            step = float(np.clip(-(fp - fm) / (2 * hstep) / curv, -0.2, 0.2))
+            x_best = float(np.clip(x_best + step, lo, hi))
+            if abs(step) < 1e-6:
+                break
     k = float(np.exp(x_best))
     i_max, i0_fit, sse_best = _linear_given_k(w, y, k, i0)
-    e = np.exp(-w / k)
-    cols = [-np.expm1(-w / k), -i_max * (w / (k * k)) * e]
+    x = np.minimum(w / k, 40.0)
+    e = np.exp(-x)
+    cols = [-np.expm1(-x), -i_max * (w / (k * k)) * e]
     names = ["i_max", "k"]
     if i0 is None:
         cols.append(np.ones_like(w))
@@ -125,7 +158,7 @@ def fit_mcr_exponential(omega: np.ndarray, current: np.ndarray,
     jac = np.column_stack(cols)
     dof = max(w.size - len(names), 1)
     try:
-        cov = (sse_best / dof) * np.linalg.inv(jac.T @ jac)
+        cov = (sse_best / dof) * np.linalg.inv(_gram(jac))
         err = np.sqrt(np.clip(np.diag(cov), 0, None))
     except np.linalg.LinAlgError:
         err = np.full(len(names), np.nan)
@@ -144,13 +177,17 @@ def fit_mcr_cubic(omega: np.ndarray, current: np.ndarray) -> CubicFit:
     s = float(np.max(w)) or 1.0
     x = w / s
     a = np.vander(x, 4)
-    coef_s, _, rank, _ = np.linalg.lstsq(a, y, rcond=None)
-    yhat = a @ coef_s
+    ata = _gram(a)
+    try:
+        coef_s = np.linalg.solve(ata, np.einsum("ij,i->j", a, y))
+    except np.linalg.LinAlgError:
+        raise NotEnoughDataError("cubic MCR fit is singular (too few distinct rates)") from None
+    yhat = np.einsum("ij,j->i", a, coef_s)
     resid = y - yhat
     dof = max(w.size - 4, 1)
-    sigma2 = float(resid @ resid) / dof
+    sigma2 = _dot(resid, resid) / dof
     try:
-        cov_s = sigma2 * np.linalg.inv(a.T @ a)
+        cov_s = sigma2 * np.linalg.inv(ata)
         err_s = np.sqrt(np.clip(np.diag(cov_s), 0, None))
     except np.linalg.LinAlgError:
         err_s = np.full(4, np.nan)

@@ -17,7 +17,8 @@ def mcr_exponential(w: np.ndarray | float, i_max: float, k: float, i0: float = 0
     the paper's Eq 3 leaves out because its curves start near zero.
     """
     w = np.abs(np.asarray(w, dtype=np.float64))
-    return i0 + i_max * (1.0 - np.exp(-w / k))
+    # capped exponent: exp(-40) is negligible, and denormals would make exp() very slow
+    return i0 + i_max * -np.expm1(-np.minimum(w / k, 40.0))
 
 
 def mcr_cubic(w: np.ndarray | float, coef: list[float] | np.ndarray) -> np.ndarray:

@@ -49,33 +49,40 @@ def odometry_rate(log: Log) -> Channel | None:
     return None
 
 
+def _window_means(t: np.ndarray, v: np.ndarray, lo: np.ndarray,
+                  hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    cs = np.concatenate(([0.0], np.cumsum(v)))
+    i0 = np.searchsorted(t, lo, side="left")
+    i1 = np.searchsorted(t, hi, side="right")
+    cnt = i1 - i0
+    return np.where(cnt > 0, (cs[i1] - cs[i0]) / np.maximum(cnt, 1), np.nan), cnt
+
+
 def slip_at_peaks(log: Log, seg: SegmentResult, window_s: float = 0.05) -> list[SlipPoint]:
-    """One point per kept rise segment: rates averaged over +-window_s around the peak."""
+    """One point per kept rise segment: rates averaged over +-window_s around the peak (the
+    odometry rate interpolated at the peak when it is logged too slowly for the window)."""
     odo = odometry_rate(log)
     if odo is None or seg.kind != "rise":
         return []
-    out: list[SlipPoint] = []
     ok = np.isfinite(odo.v)
     ot, ov = odo.t[ok], odo.v[ok]
-    if ot.size < 2:
+    kept = seg.kept()
+    if ot.size < 2 or not kept or seg.t.size < 2:
         return []
+    tp = np.array([s.end_s for s in kept])
+    wg, ng = _window_means(seg.t, seg.rate, tp - window_s, tp + window_s)
+    wo, no = _window_means(ot, ov, tp - window_s, tp + window_s)
     gap = 5.0 * float(np.median(np.diff(ot)))
-    for s in seg.kept():
-        tp = s.end_s
-        g0, g1 = np.searchsorted(seg.t, [tp - window_s, tp + window_s])
-        if g1 <= g0:
+    j = np.clip(np.searchsorted(ot, tp), 1, ot.size - 1)
+    interp_ok = (tp >= ot[0]) & (tp <= ot[-1]) & (ot[j] - ot[j - 1] <= gap)
+    wo = np.where(no > 0, wo, np.where(interp_ok, np.interp(tp, ot, ov), np.nan))
+    out: list[SlipPoint] = []
+    for s, g, o in zip(kept, wg, wo):
+        if not (np.isfinite(g) and np.isfinite(o)):
             continue
-        wg = float(np.mean(seg.rate[g0:g1]))
-        o0, o1 = np.searchsorted(ot, [tp - window_s, tp + window_s])
-        if o1 > o0:
-            wo = float(np.mean(ov[o0:o1]))
-        else:
-            j = int(np.searchsorted(ot, tp))
-            if j == 0 or j >= ot.size or ot[j] - ot[j - 1] > gap:
-                continue
-            wo = float(np.interp(tp, ot, ov))
         sign = 1.0 if s.peak_rate >= 0 else -1.0
-        out.append(SlipPoint(tp, s.frequency_hz, sign * (wg - wo), s.direction, s.peak_rate, s.index))
+        out.append(SlipPoint(float(s.end_s), s.frequency_hz, float(sign * (g - o)), s.direction,
+                             s.peak_rate, s.index))
     return out
 
 

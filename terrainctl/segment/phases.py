@@ -176,7 +176,7 @@ class _Lobe:
 
 def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     """Least-squares slope and intercept (closed form; np.polyfit is slow on tiny arrays)."""
-    xm, ym = float(x.mean()), float(y.mean())
+    xm, ym = float(x.sum()) / x.size, float(y.sum()) / y.size
     dx = x - xm
     sxx = float(dx @ dx)
     if sxx == 0.0:
@@ -186,19 +186,25 @@ def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
 
 
 def _parabola(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
-    """Least-squares c2, c1, c0 of y = c2 x^2 + c1 x + c0 from the 3x3 normal equations."""
-    s = x / (float(np.max(np.abs(x))) or 1.0)  # scaled for conditioning
+    """Least-squares c2, c1, c0 of y = c2 x^2 + c1 x + c0 (normal equations by Cramer's rule:
+    called once per lobe, where np.polyfit / np.linalg.solve overheads dominate)."""
     scale = float(np.max(np.abs(x))) or 1.0
-    p1, p2 = s, s * s
-    m = np.array([[float(p2 @ p2), float(p2 @ p1), float(p2.sum())],
-                  [float(p2 @ p1), float(p2.sum()), float(p1.sum())],
-                  [float(p2.sum()), float(p1.sum()), float(s.size)]])
-    rhs = np.array([float(p2 @ y), float(p1 @ y), float(y.sum())])
-    try:
-        a2, a1, a0 = np.linalg.solve(m, rhs)
-    except np.linalg.LinAlgError:
-        return 0.0, 0.0, float(y.mean())
-    return float(a2 / scale ** 2), float(a1 / scale), float(a0)
+    u = x / scale
+    u2 = u * u
+    n = float(u.size)
+    s1, s2 = float(u.sum()), float(u2.sum())
+    s3, s4 = float(u2 @ u), float(u2 @ u2)
+    t0, t1, t2 = float(y.sum()), float(u @ y), float(u2 @ y)
+    # | s4 s3 s2 | |a2|   |t2|
+    # | s3 s2 s1 | |a1| = |t1|
+    # | s2 s1 n  | |a0|   |t0|
+    det = s4 * (s2 * n - s1 * s1) - s3 * (s3 * n - s1 * s2) + s2 * (s3 * s1 - s2 * s2)
+    if abs(det) < 1e-12 * max(s4 * s2 * n, 1e-300):
+        return 0.0, 0.0, t0 / n
+    a2 = (t2 * (s2 * n - s1 * s1) - s3 * (t1 * n - s1 * t0) + s2 * (t1 * s1 - s2 * t0)) / det
+    a1 = (s4 * (t1 * n - s1 * t0) - t2 * (s3 * n - s1 * s2) + s2 * (s3 * t0 - t1 * s2)) / det
+    a0 = (s4 * (s2 * t0 - s1 * t1) - s3 * (s3 * t0 - s2 * t1) + t2 * (s3 * s1 - s2 * s2)) / det
+    return a2 / scale ** 2, a1 / scale, a0
 
 
 def _zero_crossing(tp: np.ndarray, rp: np.ndarray, rs: np.ndarray, j: int, a: int,
@@ -261,6 +267,8 @@ def _lobes(t: np.ndarray, r: np.ndarray, h: float, smooth_n: int, rest_s: float,
         starts = np.concatenate(([0], np.flatnonzero(np.diff(state)) + 1))
         ends = np.concatenate((starts[1:], [state.size]))
         loud = np.abs(rs) >= h
+        # index of the last loud sample at or before each index (-1: none yet)
+        last_loud = np.maximum.accumulate(np.where(loud, np.arange(loud.size), -1))
         for i, (a, b) in enumerate(zip(starts, ends)):
             sign = int(state[a])
             if sign == 0:
@@ -271,8 +279,8 @@ def _lobes(t: np.ndarray, r: np.ndarray, h: float, smooth_n: int, rest_s: float,
             if nz.size == 0:
                 continue  # the piece begins mid-lobe: no zero crossing to start from
             j = search_lo + int(nz[-1])
-            before = np.flatnonzero(loud[:j])
-            quiet_since = tp[before[-1]] if before.size else tp[0]
+            jl = int(last_loud[j - 1]) if j > 0 else -1
+            quiet_since = tp[jl] if jl >= 0 else tp[0]
             after_rest = (tp[j] - quiet_since) >= rest_s
             if after_rest:
                 # from yaw rest the rate leaves zero tangentially (about quadratically), so a
@@ -281,7 +289,7 @@ def _lobes(t: np.ndarray, r: np.ndarray, h: float, smooth_n: int, rest_s: float,
                 floor = np.flatnonzero(sign * rs[search_lo:a] <= 2.0 * floor_sd)
                 jf = search_lo + int(floor[-1]) if floor.size else j
                 j = max(j, jf)
-                t_zero = _onset_from_rest(tp, rp, j, a, sign, tp[before[-1]] if before.size else tp[0])
+                t_zero = _onset_from_rest(tp, rp, j, a, sign, quiet_since)
             else:
                 t_zero = _zero_crossing(tp, rp, rs, j, a, sign)
             p = j + int(np.argmax(sign * rs[j:b]))
