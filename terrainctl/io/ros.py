@@ -79,9 +79,12 @@ class _Source:
     fmt: str
     conns: list[_Conn]
     duration_s: float
-    iterate: Callable[[list[_Conn]], Iterator[tuple[_Conn, int, bytes]]]
+    iterate: Callable[[list[_Conn]], Iterator[Any]]
     close: Callable[[], None]
     warnings: list[str] = field(default_factory=list)
+
+
+_Batch = tuple["_Conn", list, list]  # (connection, log times ns, raw payloads)
 
 
 # -- typestores ----------------------------------------------------------------------------
@@ -209,12 +212,12 @@ def _open_bag1(path: Path, msg_types: dict) -> _Source:
     duration = max(0.0, (bag.end_ns - bag.start_ns) * 1e-9)
     src: _Source
 
-    def iterate(selected: list[_Conn]) -> Iterator[tuple[_Conn, int, bytes]]:
+    def iterate(selected: list[_Conn]) -> Iterator[_Batch]:
         by_id = {c.handle: c for c in selected}
         if not by_id:
             return
-        for cid, t, raw in bag.messages(set(by_id)):
-            yield by_id[cid], t, raw
+        for cid, ts, raws in bag.batches(set(by_id)):
+            yield by_id[cid], ts, raws
         if bag.damaged:
             src.warnings.append(f"{path.name}: {bag.damaged} damaged chunk(s) skipped; partial read")
         if not bag.indexed and bag.scan_error:
@@ -275,12 +278,12 @@ def _open_rosbags(path: Path, fmt: str, msg_types: dict) -> _Source:
     except Exception:  # empty bags have no start/end
         duration = 0.0
 
-    def iterate(selected: list[_Conn]) -> Iterator[tuple[_Conn, int, bytes]]:
+    def iterate(selected: list[_Conn]) -> Iterator[_Batch]:
         by_handle = {id(c.handle): c for c in selected}
         if not selected:
             return
-        for conn, ts, raw in reader.messages(connections=[c.handle for c in selected]):
-            yield by_handle[id(conn)], ts, raw
+        yield from _batched((by_handle[id(conn)], ts, raw) for conn, ts, raw
+                            in reader.messages(connections=[c.handle for c in selected]))
 
     def close() -> None:
         with contextlib.suppress(Exception):
@@ -374,7 +377,7 @@ def _open_mcap(path: Path, msg_types: dict) -> _Source:
 
     damaged = [0]
 
-    def iterate(selected: list[_Conn]) -> Iterator[tuple[_Conn, int, bytes]]:
+    def iterate(selected: list[_Conn]) -> Iterator[_Batch]:
         by_id = {c.handle: c for c in selected}
         if not by_id:
             return
@@ -384,10 +387,9 @@ def _open_mcap(path: Path, msg_types: dict) -> _Source:
                 warnings.append(f"{path.name}: {damaged[0]} damaged chunk(s) skipped; partial read")
             return
         topics = sorted({c.topic for c in selected})
-        for _schema, channel, msg in reader.iter_messages(topics=topics, log_time_order=False):
-            c = by_id.get(channel.id)
-            if c is not None:
-                yield c, msg.log_time, msg.data
+        yield from _batched((by_id[ch.id], m.log_time, m.data) for _s, ch, m
+                            in reader.iter_messages(topics=topics, log_time_order=False)
+                            if ch.id in by_id)
 
     def close() -> None:
         fh.close()
@@ -395,13 +397,12 @@ def _open_mcap(path: Path, msg_types: dict) -> _Source:
     return _Source(path, detect.MCAP, conns, duration, iterate, close, warnings)
 
 
-def _mcap_chunks(fh: Any, summary: Any, by_id: dict, damaged: list[int]
-                 ) -> Iterator[tuple[_Conn, int, bytes]]:
+def _mcap_chunks(fh: Any, summary: Any, by_id: dict, damaged: list[int]) -> Iterator[_Batch]:
     """Messages of the selected channels, one chunk at a time in file order (the mcap reader's
-    own iterator queues every message of the file first: 10x the output in memory)."""
+    own iterator queues every message of the file first, 10x the output in memory, and parses
+    records through a Python stream object, the slowest part of reading)."""
     from mcap.data_stream import ReadDataStream
-    from mcap.records import Chunk, Message
-    from mcap.stream_reader import breakup_chunk
+    from mcap.records import Chunk
     wanted = set(by_id)
     for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
         if ci.message_index_offsets and not wanted & set(ci.message_index_offsets):
@@ -409,15 +410,77 @@ def _mcap_chunks(fh: Any, summary: Any, by_id: dict, damaged: list[int]
         try:
             fh.seek(ci.chunk_start_offset + 1 + 8)
             chunk = Chunk.read(ReadDataStream(fh))
-            records = breakup_chunk(chunk)
+            got = _mcap_chunk_messages(_mcap_decompress(chunk), wanted)
         except Exception:  # noqa: BLE001 - damaged chunk: skip it, keep the rest
             damaged[0] += 1
             continue
-        for rec in records:
-            if isinstance(rec, Message):
-                c = by_id.get(rec.channel_id)
-                if c is not None:
-                    yield c, rec.log_time, rec.data
+        for cid, (ts, raws) in got.items():
+            yield by_id[cid], ts, raws
+
+
+def _mcap_decompress(chunk: Any) -> bytes:
+    if chunk.compression == "zstd":
+        import zstandard
+        out = zstandard.ZstdDecompressor().decompress(chunk.data,
+                                                      max_output_size=chunk.uncompressed_size)
+    elif chunk.compression == "lz4":
+        import lz4.frame
+        out = lz4.frame.decompress(chunk.data)
+    elif chunk.compression == "":
+        out = chunk.data
+    else:
+        raise ValueError(f"unsupported chunk compression {chunk.compression!r}")
+    if len(out) != chunk.uncompressed_size:
+        raise ValueError("chunk size does not match its header")
+    return bytes(out)
+
+
+_MCAP_MESSAGE = 0x05
+_MCAP_MSG_HEAD = __import__("struct").Struct("<HIQQ")
+_U64 = __import__("struct").Struct("<Q")
+
+
+def _mcap_chunk_messages(buf: bytes, wanted: set[int]) -> dict[int, tuple[list[int], list[bytes]]]:
+    """Message records of one decompressed chunk: channel id -> (log times, payloads)."""
+    out: dict[int, tuple[list[int], list[bytes]]] = {}
+    unpack_len, unpack_head = _U64.unpack_from, _MCAP_MSG_HEAD.unpack_from
+    pos, n = 0, len(buf)
+    while pos < n:
+        if pos + 9 > n:
+            raise ValueError("chunk ends inside a record")
+        op = buf[pos]
+        end = pos + 9 + unpack_len(buf, pos + 1)[0]
+        if end > n:
+            raise ValueError("record runs past the chunk")
+        if op == _MCAP_MESSAGE:
+            if end - pos - 9 < 22:
+                raise ValueError("short message record")
+            cid, _seq, log_time, _pub = unpack_head(buf, pos + 9)
+            if cid in wanted:
+                slot = out.get(cid)
+                if slot is None:
+                    slot = out[cid] = ([], [])
+                slot[0].append(log_time)
+                slot[1].append(buf[pos + 31:end])
+        pos = end
+    return out
+
+
+def _batched(items: Iterator[tuple[_Conn, int, bytes]], size: int = 4096) -> Iterator[_Batch]:
+    """Group a per-message stream into per-connection batches."""
+    buf: dict[int, tuple[_Conn, list[int], list[bytes]]] = {}
+    count = 0
+    for c, t, raw in items:
+        slot = buf.get(id(c))
+        if slot is None:
+            slot = buf[id(c)] = (c, [], [])
+        slot[1].append(t)
+        slot[2].append(raw)
+        count += 1
+        if count >= size:
+            yield from buf.values()
+            buf, count = {}, 0
+    yield from buf.values()
 
 
 def _mcap_conn(ch: Any, schema: Any, enc: str, stores: dict, msg_types: dict,
@@ -491,14 +554,29 @@ class _TopicData:
     def bulk_ok(self) -> bool:
         return not any(self.labels)
 
-    def add(self, conn: _Conn, t: int, raw: bytes) -> None:
-        key = (id(conn), len(raw))
-        self.conns[id(conn)] = conn
-        ts, raws = self.pending.setdefault(key, ([], []))
-        ts.append(t)
-        raws.append(raw)
-        if len(raws) >= BATCH:
-            self._flush(key)
+    def add_many(self, conn: _Conn, ts: list[int], raws: list[bytes]) -> None:
+        cid = id(conn)
+        self.conns[cid] = conn
+        lens = list(map(len, raws))
+        if lens and min(lens) == max(lens):
+            groups = {lens[0]: (ts, raws)}
+        else:
+            groups = {}
+            for t, raw, ln in zip(ts, raws, lens):
+                g = groups.get(ln)
+                if g is None:
+                    g = groups[ln] = ([], [])
+                g[0].append(t)
+                g[1].append(raw)
+        for ln, (gt, gr) in groups.items():
+            key = (cid, ln)
+            slot = self.pending.get(key)
+            if slot is None:
+                slot = self.pending[key] = ([], [])
+            slot[0].extend(gt)
+            slot[1].extend(gr)
+            if len(slot[1]) >= BATCH:
+                self._flush(key)
 
     def finish(self) -> None:
         for key in list(self.pending):
@@ -703,9 +781,9 @@ def _read_sources(paths: list[Path], fmts: list[str], sources: list[_Source],
         selected = [c for c in src.conns if c.topic in data]
         n_read = 0
         try:
-            for conn, ts, raw in src.iterate(selected):
-                data[conn.topic].add(conn, ts, raw)
-                n_read += 1
+            for conn, ts, raws in src.iterate(selected):
+                data[conn.topic].add_many(conn, ts, raws)
+                n_read += len(raws)
         except (MemoryError, Exception) as exc:  # noqa: BLE001 - damaged file: keep what was read
             if n_read == 0 and not any(d.t_log or d.pending for d in data.values()):
                 if selected:

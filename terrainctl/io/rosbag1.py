@@ -245,17 +245,23 @@ class Bag1:
             elif op in (OP_CHUNK_INFO,):
                 return  # the index section begins
 
-    def messages(self, cids: set[int]) -> Iterator[tuple[int, int, bytes]]:
-        """(connection id, log time ns, raw message) of the selected connections, file order."""
+    def batches(self, cids: set[int]) -> Iterator[tuple[int, list[int], list[bytes]]]:
+        """(connection id, log times ns, raw messages) of the selected connections, one batch
+        per connection and chunk, in file order."""
         if not self.indexed:
+            pending: dict[int, tuple[list[int], list[bytes]]] = {}
             try:
                 for f, data in self._linear_records():
                     if _op(f) == OP_MSG:
                         cid = _u32(f, "conn")
                         if cid in cids:
-                            yield cid, _time(f["time"]), data
+                            slot = pending.setdefault(cid, ([], []))
+                            slot[0].append(_time(f["time"]))
+                            slot[1].append(data)
             except (BagError, struct.error, KeyError, OSError, ValueError, EOFError) as exc:
                 self.scan_error = self.scan_error or str(exc) or type(exc).__name__
+            for cid, (ts, raws) in pending.items():
+                yield cid, ts, raws
             return
         fh = self.fh
         for ci in self.chunks:
@@ -267,11 +273,18 @@ class Bag1:
                 if rec is None or _op(rec[0]) != OP_CHUNK:
                     raise BagError("chunk record expected")
                 payload = _decompress(*rec)
-                batch = list(_chunk_messages(payload, cids))
+                got: dict[int, tuple[list[int], list[bytes]]] = {}
+                for cid, t, raw in _chunk_messages(payload, cids):
+                    slot = got.get(cid)
+                    if slot is None:
+                        slot = got[cid] = ([], [])
+                    slot[0].append(t)
+                    slot[1].append(raw)
             except (BagError, struct.error, KeyError, OSError, ValueError, EOFError, MemoryError):
                 self.damaged += 1
                 continue
-            yield from batch
+            for cid, (ts, raws) in got.items():
+                yield cid, ts, raws
 
 
 def _chunk_records(buf: bytes) -> Iterator[tuple[dict[str, bytes], bytes]]:
