@@ -14,7 +14,7 @@ from __future__ import annotations
 import itertools
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -182,9 +182,9 @@ class TrainedModel:
                 idx = np.nonzero(sides == s)[0]
                 idx = idx[np.argsort(feats.start_s[idx])]
                 post = smooth_probabilities(prob[idx], float(p_stay))
-                for j, k in zip(idx, np.argmax(post, axis=1)):
+                for row, (j, k) in enumerate(zip(idx, np.argmax(post, axis=1))):
                     # The voting method keeps its caution: a weak smoothed majority stays unknown.
-                    conf_ok = self.method != "vibration" or post[list(idx).index(j), k] >= 0.6
+                    conf_ok = self.method != "vibration" or post[row, k] >= 0.6
                     labels[j] = self.labels[k] if conf_ok else UNKNOWN
                 scores[idx] = post
         return list(labels), np.asarray(scores)
@@ -403,7 +403,6 @@ def tune_vibration(feats: Sequence[SegmentFeatures], opts: TrainOptions,
         o = replace(opts, band_hz=tuple(band), spacing_hz=spacing, p=p, tune=False)
         actual: list[str] = []
         votes = []
-        models = []
         for i, held in enumerate(binned):
             rest = [f for j, f in enumerate(binned) if j != i]
             _, y = _stack(rest)
@@ -411,7 +410,6 @@ def tune_vibration(feats: Sequence[SegmentFeatures], opts: TrainOptions,
             if len(set(y.tolist())) < 2 or not m.any():
                 continue
             model = fit_model(rest, o)
-            models.append(model)
             actual += [held.y[k] for k in np.nonzero(m)[0]]
             votes.append((model, held.X[m]))
         if not actual:

@@ -21,7 +21,7 @@ from scipy import signal
 
 from ..errors import NotEnoughDataError, UsageError
 from ..log import Log
-from .model import VehicleModel, virtual_input_spectra
+from .model import VehicleModel
 
 
 @dataclass
@@ -244,6 +244,10 @@ def virtual_input_features(seg: SegmentSet, spec: TICSpec, model: VehicleModel) 
     lefts, rights = [], []
     for i in range(seg.n):
         v = float(seg.speed[i])
+        if n_grid[-1] * v > 0.5 * fs:
+            raise NotEnoughDataError(
+                f"{seg.run}: at {v:.2f} m/s and {fs:g} Hz the spatial grid's top {n_grid[-1]:g} cycles/m "
+                f"is above the Nyquist frequency ({0.5 * fs / v:.1f} cycles/m); lower the grid or sample faster")
         nps = int(min(seg.data.shape[-1], max(16, round(spec.window_m / v * fs))))
         win, wss = _hann(nps)
         step = max(1, nps // 2)

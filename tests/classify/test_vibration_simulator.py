@@ -112,3 +112,18 @@ def test_rear_wheels_see_the_front_profile_delayed():
     dip = p[np.argmin(np.abs(n - 1 / L))]
     peak = p[np.argmin(np.abs(n - 0.5 / L))]
     assert dip < 0.1 * peak
+
+
+def test_eq17_closed_form_equals_the_2x2_inverse():
+    from terrainctl.vibration.model import virtual_input_spectra
+    m = pioneer3at()
+    f = np.array([0.3, 2.0, 11.0, 40.0])
+    rng = np.random.default_rng(0)
+    y = rng.normal(size=4) + 1j * rng.normal(size=4)
+    w = rng.normal(size=4) + 1j * rng.normal(size=4)
+    left, right = virtual_input_spectra(m, f, y, w)
+    g1, g3 = m.g1.response(f), m.g3.response(f)
+    for k in range(f.size):
+        A = np.array([[2 * g1[k], 2 * g1[k]], [2 * g3[k], -2 * g3[k]]])
+        x = np.linalg.solve(A, np.array([y[k], w[k]]))
+        np.testing.assert_allclose([left[k], right[k]], x, rtol=1e-12)
