@@ -227,6 +227,29 @@ def _open_bag1(path: Path, msg_types: dict) -> _Source:
     return src
 
 
+def _mcap_bag_files(folder: Path) -> list[Path]:
+    """The storage files of a ROS 2 bag folder with uncompressed mcap storage, else []."""
+    try:
+        from ruamel.yaml import YAML
+        meta = YAML(typ="safe").load((folder / "metadata.yaml").read_text(encoding="utf-8"))
+        info = meta["rosbag2_bagfile_information"]
+        if info.get("storage_identifier") != "mcap" or info.get("compression_mode"):
+            return []
+        files = [folder / str(x) for x in info.get("relative_file_paths") or []]
+    except Exception:  # noqa: BLE001 - anything unusual: let rosbags judge the folder
+        return []
+    if not files or not all(f.suffix == ".mcap" and f.is_file() for f in files):
+        return []
+    def magic(f: Path) -> bytes:
+        with f.open("rb") as fh:
+            return fh.read(8)
+
+    with contextlib.suppress(OSError):
+        if all(magic(f) == detect.MCAP_MAGIC for f in files):
+            return files
+    return []
+
+
 def _open_rosbags(path: Path, fmt: str, msg_types: dict) -> _Source:
     from rosbags.interfaces import MessageDefinitionFormat
     ros1 = fmt == detect.ROS1_BAG
@@ -746,6 +769,9 @@ def read_ros_run(paths: list[Path], fmts: list[str], profile: Profile | None,
                 sources.append(_open_mcap(p, msg_types))
             elif f == detect.ROS1_BAG:
                 sources.append(_open_bag1(p, msg_types))
+            elif f == detect.ROS2_BAG and (files := _mcap_bag_files(p)):
+                # mcap storage: the files are plain MCAP; our chunk reader is the fastest.
+                sources.extend(_open_mcap(x, msg_types) for x in files)
             elif f in (detect.ROS2_BAG, detect.ROS2_DB3):
                 sources.append(_open_rosbags(p, f, msg_types))
             else:
