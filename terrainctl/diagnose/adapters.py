@@ -216,7 +216,7 @@ class DrawbarAdapter(ModelAdapter):
 
 MCR_COLUMNS = {
     "t": "time (s)", "run": "run label", "omega": "rate of turn |w| (rad/s)",
-    "current": "motor current (A)", "speed": "linear speed (m/s)", "side": "l or r (label)",
+    "current": "motor current, mean of the sides (A)", "speed": "linear speed (m/s)",
     "segment": "increasing-rate segment id", "time_in_run": "time since the run's first sample (s)",
     "motor_temperature": "motor temperature (degC, when logged)",
     "battery_voltage": "battery voltage (V, when logged)",
@@ -241,44 +241,39 @@ class McrAdapter(ModelAdapter):
     def dataset(self, logs: Sequence[Log]) -> Dataset:
         from ..mcr import mcr_samples
         parts, notes = [], []
-        for log in logs:
-            df = mcr_samples(log, **self.sample_kw)
-            df = pd.DataFrame(df).copy()
-            if "run" not in df.columns:
-                df["run"] = log.label
-            else:
-                df["run"] = [str(r) if r is not None else log.label for r in df["run"]]
-            if len(logs) > 1:
-                df["run"] = [f"{log.label}:{r}" if r != log.label else r for r in df["run"]]
-            parts.append(df)
+        for k, log in enumerate(logs):
+            df = pd.DataFrame(mcr_samples(log, **self.sample_kw)).copy()
+            label = log.label if len(logs) == 1 or log.label not in {g.label for g in logs[:k]} \
+                else f"{log.label}#{k + 1}"
+            # The two sides share the current stamps; their mean cancels the outer/inner-side
+            # asymmetry of a turn (the MCR curve is a property of the terrain, not of a side).
+            num = [c for c in ("omega", "current", "speed", "motor_temperature", "battery_voltage")
+                   if c in df.columns]
+            agg = df.groupby("t", sort=True)[num].mean()
+            agg["segment"] = df.groupby("t", sort=True)["segment"].first()
+            agg = agg.reset_index()
+            agg["run"] = label
+            parts.append(agg)
         frame = pd.concat(parts, ignore_index=True)
-        keep = [c for c in frame.columns if c in ("t", "run", "omega", "current", "speed", "side",
-                                                 "segment", "motor_temperature", "battery_voltage")
-                or c not in ("t",)]
-        frame = frame[keep]
         frame["omega"] = np.abs(frame["omega"].to_numpy(float))
-        num = [c for c in frame.columns if c not in ("run", "side")]
-        frame = frame.dropna(subset=[c for c in ("t", "omega", "current") if c in frame.columns])
-        for c in num:
-            if c in frame.columns and frame[c].isna().any():
+        for c in ("speed", "motor_temperature", "battery_voltage"):
+            if c in frame.columns and not np.isfinite(frame[c].to_numpy(float)).all():
                 frame = frame.drop(columns=c)
-        # Both sides share the time axis: rows ordered side-then-time within a run keep the
-        # HAC panels contiguous.
-        if "side" in frame.columns:
-            frame["run"] = frame["run"].astype(str) + ":" + frame["side"].astype(str)
-        frame = frame.sort_values(["run", "t"], kind="stable").reset_index(drop=True)
+                notes.append(f"{c} not available for every sample: effects using it are not testable")
+        frame = frame.dropna(subset=["t", "omega", "current"]).reset_index(drop=True)
         if len(frame) < 20:
             raise NotEnoughDataError(f"only {len(frame)} increasing-rate MCR samples (need >= 20)")
         t0 = frame.groupby("run", sort=False)["t"].transform("min").to_numpy(float)
         frame["time_in_run"] = frame["t"].to_numpy(float) - t0
         wmax = float(frame["omega"].max())
-        imax = float(np.percentile(frame["current"], 95))
-        imin = float(np.percentile(frame["current"], 2))
+        cur = frame["current"].to_numpy(float)
+        imax = float(np.percentile(cur, 95))
+        imin = float(np.percentile(cur, 2))
+        big = 20 * max(abs(imax), 1.0)
         self.params = (
-            Param("i_max", max(imax - imin, 0.1), 0.0, 20 * max(abs(imax), 1.0), "A", max(abs(imax), 0.1)),
+            Param("i_max", max(imax - imin, 0.1), 0.0, big, "A", max(abs(imax - imin), 0.1)),
             Param("k", max(0.3 * wmax, 1e-3), 1e-4, 20 * max(wmax, 1e-2), "rad/s", max(0.3 * wmax, 1e-2)),
-            Param("i0", max(imin, 0.0), -10 * max(abs(imax), 1.0), 10 * max(abs(imax), 1.0), "A",
-                  max(abs(imax), 0.1)),
+            Param("i0", imin, -big, big, "A", max(abs(imax), 0.1)),
         )
         return make_dataset(frame, self.outputs, self.primary, notes=notes)
 

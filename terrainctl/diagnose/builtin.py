@@ -169,8 +169,11 @@ def drawbar_effects() -> list[Effect]:
 
 
 def _mcr_speed(p: dict, data: pd.DataFrame, base: Base):
-    v = np.maximum(np.abs(_col(data, "speed")), 1e-3)
-    return 1.0 + p["a"] * (V_REF_MCR / v - 1.0)
+    # Slower driving needs more torque to turn (Ojeda et al. Fig 5): the saturating part scales
+    # as (v_ref / v)^a; i0 (rolling) does not.
+    v = np.maximum(np.abs(_col(data, "speed")), 0.02)
+    shear = base.plain["current"] - base.params["i0"]
+    return shear * ((V_REF_MCR / v) ** p["a"] - 1.0)
 
 
 def mcr_effects() -> list[Effect]:
@@ -178,8 +181,8 @@ def mcr_effects() -> list[Effect]:
     return [
         Effect("speed-dependence", m,
                "turning at lower linear speed needs more torque (Ojeda et al. Fig 5)",
-               "I = I_MCR (1 + a (v_ref/v - 1)), v_ref = 0.2 m/s",
-               {"a": (0.0, -1.0, 2.0, "-")}, _mcr_speed, "multiply", ("speed",),
+               "I = i0 + I_max (v_ref/v)^a (1 - exp(-|w|/K_w)), v_ref = 0.2 m/s",
+               {"a": (0.0, -1.0, 2.0, "-")}, _mcr_speed, "add", ("speed",),
                scales={"a": 0.1}),
         Effect("viscous", m, "a viscous (rate-proportional) torque on top of the saturating shear",
                "I = I_MCR + b |w|",

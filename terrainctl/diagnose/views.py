@@ -16,6 +16,29 @@ RESIDUAL_R2 = 0.15        # black-box r2_cv above this: structure remains
 IMPORTANCE_SHARE = 0.15   # a variable is named when it carries this share of the explained part
 
 EXCLUDE_ALWAYS = ("t", "run", "side", "segment", "direction")
+# Slow physical channels that also sense the output: a battery sags with the very current being
+# modelled (internal resistance), a winding heats with it. Their fast part is the output's own
+# noise, so the black box sees them smoothed over +-1 s; their slow physics survives.
+SLOW_CHANNELS = ("battery_voltage", "motor_temperature")
+SLOW_HALF_WIDTH_S = 1.0
+MAX_TRAIN_ROWS = 2500
+
+
+def time_smooth(v: np.ndarray, t: np.ndarray, runs: np.ndarray, half_width: float) -> np.ndarray:
+    """Centred running mean over +-half_width seconds within each run."""
+    out = np.empty_like(v, dtype=float)
+    for idx in run_slices(runs):
+        tt, vv = t[idx], v[idx]
+        order = np.argsort(tt, kind="stable")
+        ts, vs = tt[order], vv[order]
+        c = np.concatenate([[0.0], np.cumsum(vs)])
+        lo = np.searchsorted(ts, ts - half_width, side="left")
+        hi = np.searchsorted(ts, ts + half_width, side="right")
+        sm = (c[hi] - c[lo]) / np.maximum(hi - lo, 1)
+        res = np.empty_like(sm)
+        res[order] = sm
+        out[idx] = res
+    return out
 
 
 def candidate_variables(adapter: ModelAdapter, ds: Dataset) -> list[str]:
@@ -153,6 +176,10 @@ def residual_structure(adapter: ModelAdapter, ds: Dataset, e: np.ndarray,
     if not feats or uniq.size < 3:
         return ResidualStructure(float("nan"), [], {}, "too few runs/blocks for grouped CV")
     X = ds.frame[feats].to_numpy(float)
+    t = ds.frame["t"].to_numpy(float)
+    for j, f in enumerate(feats):
+        if f in SLOW_CHANNELS:
+            X[:, j] = time_smooth(X[:, j], t, ds.run_codes, SLOW_HALF_WIDTH_S)
     n_splits = min(5, uniq.size)
     # Group folds: whole runs (or blocks) held out together.
     fold_of = {g: i % n_splits for i, g in enumerate(uniq)}
@@ -174,9 +201,13 @@ def _grouped_boosting(X: np.ndarray, e: np.ndarray, feats: list[str], split: np.
         tr = np.nonzero((split != f) & (split >= 0))[0]
         if te.size == 0 or tr.size < 20:
             continue
-        m = HistGradientBoostingRegressor(max_iter=60, learning_rate=0.1, max_leaf_nodes=15,
-                                          min_samples_leaf=max(20, n // 100), l2_regularization=1.0,
-                                          early_stopping=False, random_state=int(rng.integers(1 << 30)))
+        if tr.size > MAX_TRAIN_ROWS:
+            # Structure worth naming is smooth in the variables: a subsample finds it as well.
+            tr = np.sort(rng.choice(tr, MAX_TRAIN_ROWS, replace=False))
+        m = HistGradientBoostingRegressor(max_iter=40, learning_rate=0.15, max_leaf_nodes=15,
+                                          max_bins=64, min_samples_leaf=max(20, tr.size // 100),
+                                          l2_regularization=1.0, early_stopping=False,
+                                          random_state=int(rng.integers(1 << 30)))
         m.fit(X[tr], e[tr])
         pred[te] = m.predict(X[te])
         models[f] = (m, te)
