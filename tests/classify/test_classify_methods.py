@@ -234,3 +234,16 @@ def test_smoothing_option_changes_results_on_a_terrain_change():
     smooth, _ = model.predict_features(feats)
     acc = lambda p: np.mean([a == b for a, b in zip(p, feats.y) if b])  # noqa: E731
     assert acc(smooth) >= acc(plain)
+
+
+def test_tic_tolerates_moderate_model_error(tic_models):
+    """The paper: 0-15 % random error in G costs little. Logs simulated with every coefficient
+    of G perturbed by up to 15 %, classified with the nominal model."""
+    spec, model = TICSpec(), pioneer3at()
+    X, y = [], []
+    for i, t in enumerate(TIC_TERRAINS):
+        log, _ = simulate_vibration([t], speed=0.3, duration=100, seed=300 + i, model_error=0.15)
+        L, R = virtual_input_features(tic_segments(log, spec), spec, model)
+        X += [L, R]
+        y += [t] * (len(L) + len(R))
+    assert evaluate(y, tic_models[0.3].predict(np.vstack(X))).weighted_accuracy >= 0.9
