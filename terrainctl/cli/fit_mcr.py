@@ -50,7 +50,8 @@ def _print_human(res: McrResult) -> None:
         con.print(f"  exponential  I = I0 + Imax (1 - exp(-|w|/K)):  I0 = {_fmt(e.i0)} A, "
                   f"Imax = {_fmt(e.i_max)} ± {_fmt(e.stderr.get('i_max'))} A, "
                   f"K = {_fmt(e.k)} ± {_fmt(e.stderr.get('k'))} rad/s; "
-                  f"RMSE {_fmt(e.rmse)} A, fit {_fmt(e.fit_percent, 1)} %")
+                  f"RMSE {_fmt(e.rmse)} A, fit {_fmt(e.fit_percent, 1)} %"
+                  + ("" if e.identifiable else "  [not identified: the rates never saturate]"))
     if c is not None:
         con.print("  cubic (Eq 6) [k3, k2, k1, k0] = [" + ", ".join(_fmt(v, 4) for v in c.coef)
                   + f"], RMSE {_fmt(c.rmse)} A")
@@ -70,12 +71,14 @@ def _print_human(res: McrResult) -> None:
             ex = g["fits"]["exponential"] or {}
             con.print(f"  speed {g['speed']:.3f} m/s: {g['segments']} segments, "
                       f"Imax {_fmt(ex.get('i_max'))} A, K {_fmt(ex.get('k'))} rad/s, "
-                      f"noise {_fmt(g['noise_std'], 4)} A")
+                      f"noise {_fmt(g['noise_std'], 4)} A"
+                      + ("" if ex.get("identifiable", True) else " [not identified]"))
     if len(res.by_terrain) > 1:
         for g in res.by_terrain:
             ex = g["fits"]["exponential"] or {}
             con.print(f"  terrain {g['terrain']}: {len(g['runs'])} run(s), Imax {_fmt(ex.get('i_max'))} A, "
-                      f"K {_fmt(ex.get('k'))} rad/s, noise {_fmt(g['noise_std'], 4)} A")
+                      f"K {_fmt(ex.get('k'))} rad/s, noise {_fmt(g['noise_std'], 4)} A"
+                      + ("" if ex.get("identifiable", True) else " [not identified]"))
 
 
 def run_fit_mcr(runs: list[Log], opts: FitOptions) -> None:

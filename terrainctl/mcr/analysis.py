@@ -37,6 +37,9 @@ def fit_curves(omega: np.ndarray, current: np.ndarray) -> CurveFits:
     exp_fit = cub_fit = None
     try:
         exp_fit = fit_mcr_exponential(omega, current)
+        if not exp_fit.identifiable:
+            notes.append("exponential: the rates do not reach saturation (K at its limit or "
+                         "less certain than its size); I_max and K are not identified, use the cubic")
     except NotEnoughDataError as exc:
         notes.append(f"exponential: {exc}")
     try:
@@ -257,6 +260,11 @@ def analyze_mcr(logs: Log | Iterable[Log], side: str = "both", kind: str = "auto
         slip_t = [(ru, p) for ru, p in all_slip if any(r.run == ru and r.terrain == terr for r in runs)]
         by_terrain.append({"terrain": str(terr), "runs": sorted(g["run"].unique().tolist()),
                            **_group_fit(g, slip_t)})
+    n_terrains = sm["terrain"].nunique()
+    if n_terrains > 1:
+        notes.append(f"the runs span {n_terrains} terrains: the pooled fit mixes them; "
+                     "see by_terrain for one curve per terrain")
+    notes.extend(f"pooled {n}" for n in pooled.notes)
     n_segments = sum(len(r.data.segmentation.kept(include_after_rest)) for r in runs
                      if not r.data.fallback)
     return McrResult(n_segments, pooled, fl, fr, [p for _, p in all_slip],

@@ -41,13 +41,21 @@ class ExponentialFit:
     rmse: float
     fit_percent: float
     n: int
+    k_at_bound: bool = False  # K ran to the search limit: the data do not pin the curve down
+
+    @property
+    def identifiable(self) -> bool:
+        """False when K hit its search limit, i_max is 0, or K is less certain than its size."""
+        se_k = self.stderr.get("k", float("nan"))
+        return (not self.k_at_bound) and self.i_max > 0 and bool(np.isfinite(se_k)) and se_k < self.k
 
     def predict(self, w: np.ndarray) -> np.ndarray:
         return mcr_exponential(w, self.i_max, self.k, self.i0)
 
     def to_dict(self) -> dict[str, Any]:
         return {"i_max": self.i_max, "k": self.k, "i0": self.i0, "stderr": dict(self.stderr),
-                "rmse": self.rmse, "fit_percent": self.fit_percent, "n": self.n}
+                "rmse": self.rmse, "fit_percent": self.fit_percent, "n": self.n,
+                "identifiable": self.identifiable}
 
 
 @dataclass(frozen=True)
@@ -97,10 +105,12 @@ def _linear_given_k(w: np.ndarray, y: np.ndarray, k: float,
         else:
             a = (n * sgy - sg * sy) / det
             b = (sgg * sy - sg * sgy) / det
+            if a < 0.0:  # a falling "MCR curve" is no shear curve: i_max >= 0
+                a, b = 0.0, sy / n
     else:
         yy = y - i0
         sgg = _dot(g, g)
-        a = _dot(g, yy) / sgg if sgg > 0 else 0.0
+        a = max(_dot(g, yy) / sgg, 0.0) if sgg > 0 else 0.0
         b = float(i0)
     r = y - b - a * g
     return a, b, _dot(r, r)
@@ -147,6 +157,7 @@ def fit_mcr_exponential(omega: np.ndarray, current: np.ndarray,
             if abs(step) < 1e-6:
                 break
     k = float(np.exp(x_best))
+    at_bound = bool(x_best >= hi - 1e-3 or x_best <= lo + 1e-3)
     i_max, i0_fit, sse_best = _linear_given_k(w, y, k, i0)
     x = np.minimum(w / k, 40.0)
     e = np.exp(-x)
@@ -167,7 +178,8 @@ def fit_mcr_exponential(omega: np.ndarray, current: np.ndarray,
         stderr["i0"] = 0.0
     yhat = y - (y - i0_fit - i_max * cols[0])
     return ExponentialFit(float(i_max), k, float(i0_fit), stderr,
-                          float(np.sqrt(sse_best / w.size)), fit_percent(y, yhat), int(w.size))
+                          float(np.sqrt(sse_best / w.size)), fit_percent(y, yhat), int(w.size),
+                          at_bound)
 
 
 def fit_mcr_cubic(omega: np.ndarray, current: np.ndarray) -> CubicFit:
