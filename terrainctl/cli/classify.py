@@ -75,6 +75,9 @@ def train_cmd(
     if mcr_classifier not in ("logistic", "rules"):
         raise UsageError("--mcr-classifier must be logistic or rules")
     _check_smooth(smooth)
+    if tune and method != "vibration":
+        raise UsageError("--tune searches the vibration method's band, spacing, p and threshold; "
+                         "tic picks its kernel width itself, svm and mcr have no search")
     opts = TrainOptions(method=method, label_from=_label_source(label_from), segment_s=segment,
                         channels=tuple(c.strip() for c in channels.split(",") if c.strip()),
                         stats_channels=tuple(c.strip() for c in stats_channels.split(",") if c.strip()),

@@ -166,3 +166,15 @@ def test_train_usage_errors(sim_dir, tmp_path):
     assert run("train", "--method", "svm", *logs, "--smooth", "1.5", "-o", str(tmp_path / "m.json")).exit_code == 2
     one = [str(sim_dir / "sand-0.csv")]
     assert run("train", "--method", "svm", *one, "-o", str(tmp_path / "m.json")).exit_code == 5
+
+
+def test_train_tune_reports_search(sim_dir, tmp_path):
+    logs = _train_logs(sim_dir)
+    res = run("train", "--method", "vibration", *logs, "--tune", "--json", "-o", str(tmp_path / "t.json"))
+    assert res.exit_code == 0, res.stderr
+    out = json.loads(res.stdout)
+    best = out["search"]["best"]
+    assert out["search"]["n_candidates"] > 50
+    assert out["tunables"]["threshold"] == best["threshold"] and out["tunables"]["p"] == best["p"]
+    assert load_model_doc(tmp_path / "t.json")["features"]["band_hz"] == best["band_hz"]
+    assert run("train", "--method", "tic", *logs, "--tune", "-o", str(tmp_path / "x.json")).exit_code == 2
