@@ -140,7 +140,7 @@ def _ros2_name(msgtype: str) -> str:
 
 
 def _is_service_event(topic: str, msgtype: str) -> bool:
-    return topic.endswith("/_service_event") or "/srv/" in msgtype or msgtype.endswith("_Event")
+    return topic.endswith("/_service_event") or "/srv/" in msgtype
 
 
 class _StoreBuilder:
