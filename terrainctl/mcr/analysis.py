@@ -151,9 +151,13 @@ class McrResult:
     def segment_table(self) -> pd.DataFrame:
         """Per-segment features (one row per kept segment of every run)."""
         rows = []
-        cub = self.fits.cubic
         for r in self.runs:
             sm = average_sides(r.data.samples)
+            # residuals about the run's own cubic: the pooled one may mix terrains
+            try:
+                cub = fit_mcr_cubic(sm["omega"].to_numpy(), sm["current"].to_numpy())
+            except NotEnoughDataError:
+                cub = None
             slip_by_seg = {p.segment: p.omega_diff for p in r.slip}
             groups = dict(tuple(sm.groupby("segment"))) if not sm.empty else {}
             for s in r.data.segmentation.kept(False):
