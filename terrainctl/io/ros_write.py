@@ -348,6 +348,7 @@ def write_ros(log: Log, path: str | Path, fmt: str, compression: str | None = No
             _write_bag1(streams, tmp, compression)
         else:
             _write_ros2(streams, tmp)
+            _rename_storage(tmp, target.name)
 
 
 def _write_mcap(streams: list[_Stream], path: Path, json_mode: bool,
@@ -398,6 +399,17 @@ def _write_bag1(streams: list[_Stream], path: Path, compression: str | None) -> 
         conns = _connections(streams, lambda s: w.add_connection(s.topic, s.msgtype, typestore=ts))
         for si, row in _order(streams):
             w.write(conns[si], int(streams[si].t_ns[row]), payloads[si][row])
+
+
+def _rename_storage(folder: Path, name: str) -> None:
+    """rosbags names the .db3 after the (temporary) folder; use the ROS 2 convention <name>_0.db3."""
+    old = f"{folder.name}.db3"
+    new = f"{name}_0.db3"
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", new) or not (folder / old).is_file():
+        return
+    (folder / old).rename(folder / new)
+    meta = folder / "metadata.yaml"
+    meta.write_text(meta.read_text(encoding="utf-8").replace(old, new), encoding="utf-8")
 
 
 def _write_ros2(streams: list[_Stream], path: Path) -> None:
