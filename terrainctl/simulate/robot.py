@@ -21,7 +21,7 @@ terrain. The chain, per sample on a uniform grid at ``rate_hz``:
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from typing import Any, Sequence
 
 import numpy as np
