@@ -343,11 +343,23 @@ def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | N
     full = [lb for lb in lobes if lb.complete]
     ref = float(np.percentile([abs(lb.peak) for lb in full], 90)) if full else 0.0
     cz, cs = (np.zeros(0), np.zeros(0, dtype=np.int8))
+    starts_cmd = np.zeros(0)
     if cmd_t is not None and cmd is not None and len(cmd_t) > 2:
-        cz, cs = _command_crossings(np.asarray(cmd_t, float), np.asarray(cmd, float))
+        ct_a, cv_a = np.asarray(cmd_t, float), np.asarray(cmd, float)
+        cz, cs = _command_crossings(ct_a, cv_a)
+        starts_cmd = ct_a[1:][(cv_a[:-1] == 0.0) & (cv_a[1:] != 0.0)]
+    for lb in lobes:
+        if lb.after_rest and starts_cmd.size:
+            # causality: a turn from yaw rest cannot begin before the command leaves zero
+            k = int(np.searchsorted(starts_cmd, lb.t_peak)) - 1
+            if k >= 0 and lb.t_zero < starts_cmd[k] < lb.t_peak:
+                lb.t_zero = float(starts_cmd[k])
 
     segs: list[Segment] = []
     dt = 1.0 / fs
+    # without a command, a rise shorter than two smoothing spans is taken for yaw jitter (field
+    # logs); with one, every commanded half cycle counts however fast
+    min_rise = 3 * dt if cz.size >= 2 else max(3 * dt, 2.0 * smooth_s)
     for i, lb in enumerate(lobes):
         freq = float("nan")
         if cz.size >= 2:
@@ -368,8 +380,8 @@ def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | N
             reason = "cut by the end of the log or a gap"
         elif abs(lb.peak) < min_fraction * ref:
             reason = f"peak {abs(lb.peak):.3f} rad/s < {min_fraction:.2f} x typical {ref:.3f}: not followed"
-        elif lb.t_peak - lb.t_zero < max(3 * dt, 2.0 * smooth_s):
-            reason = f"rise shorter than {max(3 * dt, 2.0 * smooth_s):.2f} s (yaw jitter, not a turn)"
+        elif lb.t_peak - lb.t_zero < min_rise:
+            reason = f"rise shorter than {min_rise:.2f} s (yaw jitter, not a turn)"
         segs.append(Segment(index=i, start_s=lb.t_zero, end_s=lb.t_peak, kind="rise",
                             direction="left" if lb.sign > 0 else "right", peak_rate=lb.peak,
                             frequency_hz=float(freq), speed=float("nan"), kept=not reason,

@@ -284,7 +284,8 @@ def _true_rises(t: np.ndarray, w: np.ndarray, prog: _Programme, amp_cmd: float,
             if a >= 0 and ww[a] != 0 and ww[ls] != ww[a]:
                 tz = tt[a] + (0 - ww[a]) / (ww[ls] - ww[a]) * dt
             else:
-                tz = tt[max(a, 0)]
+                # from rest: the rate leaves zero at the command step, the first non-zero sample
+                tz = tt[ls]
             half_starts.append(tz)
         cz = b["turn_start"] + np.concatenate(
             [[cs, cs + p / 2] for cs, p in zip(b["cycle_starts"] - b["turn_start"], b["periods"])])
