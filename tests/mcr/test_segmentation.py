@@ -38,6 +38,20 @@ def test_vfr_half_cycles_found_within_one_sample(terrain, seed):
         assert d.speed == pytest.approx(0.1)
 
 
+def test_vfr_boundaries_over_seeds_and_husky():
+    hits = total = 0
+    for seed in range(20, 26):
+        log, truth = simulate_robot("vfr", terrain="dirt", seed=seed)
+        frac, _, followed = _score(log, truth, tol=1.0 / truth["rate_hz"])
+        hits += frac * len(followed)
+        total += len(followed)
+    assert hits / total >= 0.95
+    # Husky: 1 Hz bandwidth, currents at 6.5 Hz (detection smoothed over a current period)
+    log, truth = simulate_robot("vfr", robot="husky", terrain="grass", seed=3)
+    frac, res, followed = _score(log, truth, tol=1.0 / truth["rate_hz"])
+    assert len(followed) >= 20 and frac >= 0.95
+
+
 def test_cycles_not_followed_are_rejected():
     log, truth = simulate_robot("vfr", seed=0, vfr_t_min=0.25)
     res = segment_log(log)
