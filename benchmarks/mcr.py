@@ -28,6 +28,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--duration", type=float, default=3600.0)
+    ap.add_argument("--from-csv", action="store_true",
+                    help="also time reading the log back from a CSV file (ingestion, not MCR)")
     args = ap.parse_args()
     t0 = time.perf_counter()
     log, truth = simulate_robot("vfr", terrain="gravel", speed=[0.1, 0.2, 0.4],
@@ -52,6 +54,23 @@ def main() -> None:
           f"ratio {best / GOAL_S:.2f} of the goal -> {'PASS' if best < GOAL_S else 'FAIL'}")
     print(f"CPU time of this process: best {min(cpu):.3f} s (the machine is shared: wall time "
           f"includes waiting for a core; load average {_load()})")
+    if args.from_csv:
+        import tempfile
+        from pathlib import Path
+
+        from terrainctl.io import load_log, write_log
+        with tempfile.TemporaryDirectory() as d:
+            p = Path(d) / "hour.csv"
+            write_log(log, p, "csv", truth=truth)
+            size_mb = p.stat().st_size / 1e6
+            t0 = time.perf_counter()
+            back = load_log([p])
+            t_load = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            analyze_mcr(back)
+            t_an = time.perf_counter() - t0
+        print(f"from CSV ({size_mb:.0f} MB): "
+              f"read {t_load:.2f} s + MCR analysis {t_an:.2f} s")
 
 
 if __name__ == "__main__":
