@@ -100,18 +100,34 @@ def _run_name(ps: list[Path]) -> str:
 
 
 def group_runs(paths: list[str | Path]) -> list[list[Path]]:
-    """CSV files in one folder sharing a run number (imu_03.csv + pro_03.csv) form one run;
-    every other path is a run of its own. Order follows the first appearance."""
-    groups: dict[tuple, list[Path]] = {}
+    """CSV files in one folder sharing a run number whose columns complement each other
+    (imu_03.csv: time,wx,... + pro_03.csv: time,curL,...) form one run; every other path is a
+    run of its own (sand_1.csv and gravel_1.csv with the same columns are two runs). Order
+    follows the first appearance."""
+    from .csvlog import TIME_COLUMNS_NS, TIME_COLUMNS_S, read_header
+
+    time_cols = set(TIME_COLUMNS_S + TIME_COLUMNS_NS)
+    groups: list[tuple[tuple, list[Path], set[str]]] = []
     for raw in paths:
         p = Path(raw)
         key: tuple = ("path", str(p))
+        cols: set[str] = set()
         if p.is_file() and p.suffix.lower() in (".csv", ".tsv", ".txt"):
             m = _RUN_NUMBER.match(p.stem)
             if m:
                 key = ("csvrun", str(p.parent.resolve()), m.group("num"))
-        groups.setdefault(key, []).append(p)
-    return list(groups.values())
+                try:
+                    cols = set(read_header(p)) - time_cols - {"terrain", "run"}
+                except InputError:
+                    cols = set()  # unreadable: it will fail on its own when loaded
+        for gkey, members, gcols in groups:
+            if gkey == key and key[0] == "csvrun" and not (gcols & cols):
+                members.append(p)
+                gcols |= cols
+                break
+        else:
+            groups.append((key, [p], cols))
+    return [members for _, members, _ in groups]
 
 
 def load_runs(paths: list[str | Path], profile: str | Profile | None = None,
