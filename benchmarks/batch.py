@@ -72,6 +72,29 @@ def _synthetic(path: Path, seed: int) -> Path:
     return path
 
 
+def _spin(n: int) -> float:
+    t = time.perf_counter()
+    s = 0
+    for i in range(n):
+        s += i * i
+    return time.perf_counter() - t
+
+
+def machine_speedup(n: int = 3_000_000, tasks: int = 4) -> float:
+    """What this machine gives right now: 2 processes of a pure-Python loop vs 1 (2.0 on two
+    idle cores; less when other work shares them). The batch speedup is read against it."""
+    import multiprocessing as mp
+    t0 = time.perf_counter()
+    for _ in range(tasks):
+        _spin(n)
+    t1 = time.perf_counter() - t0
+    with mp.get_context("fork").Pool(2) as pool:
+        t0 = time.perf_counter()
+        pool.map(_spin, [n] * tasks)
+        t2 = time.perf_counter() - t0
+    return t1 / t2
+
+
 def _cli():
     import typer.main
 
@@ -141,6 +164,7 @@ def main() -> None:
                 own_ms.append(1e3 * (t - inside) / len(logs))
             return t
 
+        m_before = machine_speedup()
         t_direct = min(direct() for _ in range(a.repeat))
         t1 = min(batch(1) for _ in range(a.repeat))
         t2 = min(batch(2) for _ in range(a.repeat))
@@ -157,7 +181,11 @@ def main() -> None:
               f"{'PASS' if speed >= 1.7 else 'MISS'}")
         print(f"batch-layer overhead per log vs a direct loop: {over:.1f} ms (target < 50 ms) "
               f"{'PASS' if over < 50 else 'MISS'}")
-        print(f"2-worker efficiency vs ideal direct/2: {t_direct / 2 / t2:.2f}")
+        m_after = machine_speedup()
+        print(f"machine check, 2 processes of a pure-Python loop vs 1: {m_before:.2f}x before, "
+              f"{m_after:.2f}x after (2.0 on two idle cores)")
+        print(f"batch speedup relative to what the machine gave: "
+              f"{speed / max(min(m_before, m_after), 1e-9):.2f} (1.0 = all of it)")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
