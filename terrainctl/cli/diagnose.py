@@ -47,7 +47,7 @@ def _print_human(d: dict) -> None:
                 out.append(f"  {s['name']:<28} {s['before']:.4g} [{s['before_ci'][0]:.3g}, {s['before_ci'][1]:.3g}]"
                            f" -> {s['after']:.4g} [{s['after_ci'][0]:.3g}, {s['after_ci'][1]:.3g}]")
     title = "re-screen of the rest of the registry" if d["with"] else "candidate effects"
-    out.append(f"{title} (accept: p_adj < 0.05, held-out gain > 1 % in most folds, dBIC < -10):")
+    out.append(f"{title} (accept: p_adj < 0.05, held-out gain > 1 % and better in most folds where it acts, dBIC < -10):")
     out.append(f"  {'effect':<20} {'held-out gain':>13} {'RMSE':>8} {'p_adj':>9} {'dBIC':>9} {'folds':>6}  verdict")
     for c in d["candidates"]:
         mark = "ACCEPTED" if c["accepted"] else ("passes" if c["passes_gates"] else "")

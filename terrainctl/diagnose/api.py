@@ -123,8 +123,12 @@ def verdict_message(verdict: str, effect: str | None, cands: list[Candidate],
                      f"({_fmt_pct(ch)})")
     if verdict == "missing-effect":
         c = next(c for c in cands if c.name == effect)
-        parts.append(f"missing: {effect} (held-out RMSE {_fmt_pct(c.heldout_rmse_change)}); "
-                     f"add with --with {effect}")
+        what = f"held-out RMSE {_fmt_pct(c.heldout_rmse_change)}"
+        if not (abs(c.heldout_rmse_change) >= 0.01) and c.rmse_change_by_output:
+            # The effect acts on another output (e.g. torque): say where the error falls.
+            o, ch = min(c.rmse_change_by_output.items(), key=lambda kv: kv[1])
+            what = f"held-out {o} RMSE {_fmt_pct(ch)}, {primary} {_fmt_pct(c.heldout_rmse_change)}"
+        parts.append(f"missing: {effect} ({what}); add with --with {effect}")
     elif verdict == "unexplained-structure":
         names = ", ".join(rs.variables) or "the logged variables"
         lead = f"after {effect}, " if effect else ""

@@ -49,9 +49,11 @@ def _with_plain_delta(base: Base, data: pd.DataFrame, **kw) -> dict[str, np.ndar
 
 def _soil_slip_sinkage(p: dict, data: pd.DataFrame, base: Base):
     # The logged sinkage includes slip-sinkage the W balance never saw: the stresses act over
-    # the static sinkage z0 = z / (1 + S i) (inverse of terramechanics.effects.slip_sinkage_linear).
+    # the static sinkage z0 = z (1 - b i)/(1 + S i). b = 0 inverts the linear law
+    # (terramechanics.effects.slip_sinkage_linear), S = 1, b = 0.5 Lyasko's.
     r = base.context["wheel"].radius
-    z0 = _col(data, "z") / (1.0 + p["S"] * _col(data, "slip"))
+    i = _col(data, "slip")
+    z0 = _col(data, "z") * (1.0 - p["b"] * i) / (1.0 + p["S"] * i)
     th1 = np.arccos(np.clip(1.0 - z0 / r, -1.0, 1.0))
     return _with_plain_delta(base, data, theta1=th1)
 
@@ -101,9 +103,9 @@ def soil_effects() -> list[Effect]:
                scales={"scale": 0.1}),
         Effect("slip-sinkage", common,
                "the wheel digs in with slip: logged z exceeds the static sinkage the stresses act on",
-               "theta1_eff = acos(1 - z/(r (1 + S i))); W, T, DP from Wong-Reece at theta1_eff",
-               {"S": (0.0, -0.5, 5.0, "-")}, _soil_slip_sinkage, "add", ("z", "slip"),
-               ("W", "T", "DP"), scales={"S": 0.5}),
+               "z = z0 (1 + S i)/(1 - b i) (S = 1, b = 0.5: Lyasko); W, T, DP from Wong-Reece at z0",
+               {"S": (0.0, -0.5, 5.0, "-"), "b": (0.0, 0.0, 0.9, "-")}, _soil_slip_sinkage, "add",
+               ("z", "slip"), ("W", "T", "DP"), scales={"S": 0.5, "b": 0.2}),
         Effect("grouser", common,
                "grousers shear the soil at their tips: effective shear radius r_s = r + 0.5 h",
                "j = r_s (theta1 - th) - r (1 - i)(sin theta1 - sin th); T = r_s^2 b int tau",

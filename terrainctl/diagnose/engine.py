@@ -22,6 +22,8 @@ from .stats import andrews_bandwidth, hac_meat, holm, run_slices, score_test
 ALPHA = 0.05
 MIN_GAIN = 0.01          # held-out MSE gain needed (1 %)
 FOLD_SHARE = 0.75        # ... and better in at least this share of folds (6 of 8)
+ACTIVE_RMS = 0.25        # a fold 'sees' an effect whose term moves it by 0.25 noise sd (RMS)
+MIN_ACTIVE_FOLDS = 3
 BIC_GATE = -10.0         # secondary gate
 CANDIDATE_NFEV = 60      # candidates start one Gauss-Newton step from their optimum
 
@@ -188,6 +190,9 @@ class Candidate:
     heldout_rmse_change: float
     passes: bool = False
     reason: str = ""
+    rmse_change_by_output: dict[str, float] = field(default_factory=dict)
+    folds_active: int = 0
+    folds_improved_active: int = 0
     p_boot: float | None = None
     t_stat: float = float("nan")
 
@@ -196,7 +201,9 @@ class Candidate:
              "delta_bic": self.delta_bic, "folds_improved": self.folds_improved,
              "accepted": self.accepted, "params": self.params, "p_raw": self.p_raw,
              "n_folds": self.n_folds, "test": self.test_kind,
-             "heldout_rmse_change": self.heldout_rmse_change, "passes_gates": self.passes,
+             "heldout_rmse_change": self.heldout_rmse_change,
+             "heldout_rmse_change_by_output": self.rmse_change_by_output,
+             "folds_active": self.folds_active, "passes_gates": self.passes,
              "reason": self.reason}
         if self.p_boot is not None:
             d["p_boot"] = self.p_boot
@@ -224,7 +231,6 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
     states: dict[str, State] = {}
     Gs: dict[str, np.ndarray] = {}
     K = len(ds.folds)
-    need_folds = max(1, math.ceil(FOLD_SHARE * K))
     base_primary_cv = state.metrics[ds.primary].heldout_rmse
     for eff in candidates:
         miss = missing_variables(eff, ds)
@@ -258,11 +264,24 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
         dbic = float(n_obs * math.log(max(s1.fit.rss, 1e-300) / max(state.fit.rss, 1e-300))
                      + k_new * math.log(n_obs))
         gain = float(1.0 - s1.cv.sse.sum() / max(state.cv.sse.sum(), 1e-300))
-        improved = int(np.sum(s1.cv.sse < state.cv.sse))
+        improved_mask = s1.cv.sse < state.cv.sse
+        improved = int(np.sum(improved_mask))
+        # A fold where the fitted term hardly changes the prediction (a cold run for a
+        # temperature effect) can neither confirm nor refute it: only active folds vote.
+        x_off = s1.fit.x.copy()
+        x_off[cols] = comp1.x0[cols]
+        p_off = comp1.predict(x_off, ds.frame)
+        dpred = np.concatenate([(s1.pred[o] - p_off[o]) * state.weights[o] for o in ds.outputs])
+        active = np.array([float(np.sqrt(np.mean(dpred[_stack_rows(te, ds.n, n_out)] ** 2))) > ACTIVE_RMS
+                           for _tr, te in ds.folds])
         rmse_change = float(s1.metrics[ds.primary].heldout_rmse / base_primary_cv - 1.0) \
             if base_primary_cv > 0 else float("nan")
+        by_out = {o: float(s1.metrics[o].heldout_rmse / state.metrics[o].heldout_rmse - 1.0)
+                  for o in ds.outputs if state.metrics[o].heldout_rmse > 0}
         out.append(Candidate(eff.name, gain, st.p, float("nan"), dbic, improved, K, False,
-                             s1.effect_params(eff), st.kind, rmse_change, t_stat=st.t))
+                             s1.effect_params(eff), st.kind, rmse_change, t_stat=st.t,
+                             rmse_change_by_output=by_out, folds_active=int(active.sum()),
+                             folds_improved_active=int(np.sum(improved_mask & active))))
     padj = holm([c.p_raw for c in out])
     for c, p in zip(out, padj):
         c.p_adj = float(p)
@@ -273,8 +292,10 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
             fails.append(f"score test p_adj {p:.3g} >= {ALPHA}")
         if not (c.heldout_gain > MIN_GAIN):
             fails.append(f"held-out gain {100 * c.heldout_gain:.1f} % <= {100 * MIN_GAIN:.0f} %")
-        if c.folds_improved < need_folds:
-            fails.append(f"better in {c.folds_improved}/{c.n_folds} folds (< {need_folds})")
+        need = max(MIN_ACTIVE_FOLDS, math.ceil(FOLD_SHARE * c.folds_active))
+        if c.folds_active < MIN_ACTIVE_FOLDS or c.folds_improved_active < need:
+            fails.append(f"better in {c.folds_improved_active} of {c.folds_active} folds where it "
+                         f"acts (need {need})")
         if not (c.delta_bic < BIC_GATE):
             fails.append(f"delta BIC {c.delta_bic:.1f} >= {BIC_GATE:.0f}")
         c.passes = not fails

@@ -138,7 +138,8 @@ def score_test(r: np.ndarray, J: np.ndarray, G: np.ndarray, n_out: int, runs: np
     for idx in slices:
         between += idx.size * float((per_sample[idx].mean(axis=0) ** 2).sum())
     frac = between / tot if tot > 0 else 0.0
-    k = Gt.shape[1]
+    # Columns can coincide at the null (two parameters with the same first-order effect).
+    k = int(np.linalg.matrix_rank(Gt / np.linalg.norm(Gt, axis=0), tol=1e-6))
     if frac > between_threshold:
         varying = _distinct_run_levels(per_sample, slices)
         if varying < min_runs_varying:
