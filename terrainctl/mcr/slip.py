@@ -59,8 +59,14 @@ def _window_means(t: np.ndarray, v: np.ndarray, lo: np.ndarray,
 
 
 def slip_at_peaks(log: Log, seg: SegmentResult, window_s: float = 0.05) -> list[SlipPoint]:
-    """One point per kept rise segment: rates averaged over +-window_s around the peak (the
-    odometry rate interpolated at the peak when it is logged too slowly for the window)."""
+    """One point per kept rise segment, comparing the two rates over the same time span.
+
+    An encoder rate is a tick count over its sample period, stamped at the period's end, so an
+    odometry sample stands for (t - T_odo, t]. The odometry samples stamped within
+    (t_peak - window_s, t_peak + window_s + T_odo] are averaged, and the gyro is averaged over
+    the span they cover. At 100 Hz that is about +-50 ms around the peak. At 6.5 Hz (Husky) it is
+    the one or two periods holding the peak; comparing a 6.5 Hz encoder rate with the gyro at
+    the instant of the peak would read the encoders' half-period lag as skid."""
     odo = odometry_rate(log)
     if odo is None or seg.kind != "rise":
         return []
@@ -69,16 +75,22 @@ def slip_at_peaks(log: Log, seg: SegmentResult, window_s: float = 0.05) -> list[
     kept = seg.kept()
     if ot.size < 2 or not kept or seg.t.size < 2:
         return []
+    period = float(np.median(np.diff(ot)))
     tp = np.array([s.end_s for s in kept])
-    wg, ng = _window_means(seg.t, seg.rate, tp - window_s, tp + window_s)
-    wo, no = _window_means(ot, ov, tp - window_s, tp + window_s)
-    gap = 5.0 * float(np.median(np.diff(ot)))
-    j = np.clip(np.searchsorted(ot, tp), 1, ot.size - 1)
-    interp_ok = (tp >= ot[0]) & (tp <= ot[-1]) & (ot[j] - ot[j - 1] <= gap)
-    wo = np.where(no > 0, wo, np.where(interp_ok, np.interp(tp, ot, ov), np.nan))
+    i0 = np.searchsorted(ot, tp - window_s, side="right")
+    i1 = np.searchsorted(ot, tp + window_s + period, side="right")
+    n = i1 - i0
+    cs = np.concatenate(([0.0], np.cumsum(ov)))
+    wo = np.where(n > 0, (cs[i1] - cs[i0]) / np.maximum(n, 1), np.nan)
+    first = ot[np.clip(i0, 0, ot.size - 1)]
+    last = ot[np.clip(i1 - 1, 0, ot.size - 1)]
+    # the odometry samples must be contiguous (no gap) for the span to mean anything
+    contiguous = (last - first) <= (n - 1) * 1.5 * period + 1e-9
+    wg, ng = _window_means(seg.t, seg.rate, first - period, last)
+    good = (n > 0) & contiguous & (ng > 0)
     out: list[SlipPoint] = []
-    for s, g, o in zip(kept, wg, wo):
-        if not (np.isfinite(g) and np.isfinite(o)):
+    for s, g, o, ok_ in zip(kept, wg, wo, good):
+        if not ok_:
             continue
         sign = 1.0 if s.peak_rate >= 0 else -1.0
         out.append(SlipPoint(float(s.end_s), s.frequency_hz, float(sign * (g - o)), s.direction,

@@ -114,3 +114,28 @@ def test_borealtc_all_turning_terrains(borealtc_dir):
         r = analyze_mcr(runs)
         assert r.fits.exponential is not None and r.fits.n > 300
         assert any("fell back" in n for n in r.notes) or r.segments > 0
+
+
+def test_fit_from_mcap_and_single_side(tmp_path):
+    runner = CliRunner()
+    out = tmp_path / "h.mcap"
+    res = runner.invoke(app, ["simulate", "vfr", "--robot", "husky", "--terrain", "sand",
+                              "--duration", "60", "--format", "mcap", "-o", str(out), "--seed", "4"])
+    assert res.exit_code == 0, res.output
+    truth = json.loads((tmp_path / "h.mcap.truth.json").read_text())
+    res = runner.invoke(app, ["fit", str(out), "--model", "mcr", "--json", "--side", "r"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["side"] == "r"
+    # one side: the outer/inner asymmetry (8 % on the Husky) does not cancel, so allow for it
+    assert doc["fits"]["exponential"]["i_max"] == pytest.approx(truth["mcr"]["i_max"], rel=0.15)
+    assert doc["slip_features"]["sand_signature"] == 1.0
+
+
+def test_parse_speeds():
+    from terrainctl.cli.simulate_robot import parse_speeds
+    from terrainctl.errors import UsageError
+    assert parse_speeds(["0.1,0.2", "0.4"]) == [0.1, 0.2, 0.4]
+    assert parse_speeds(None) is None
+    with pytest.raises(UsageError):
+        parse_speeds(["fast"])
