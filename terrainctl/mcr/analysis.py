@@ -107,7 +107,8 @@ def _speed_groups(speeds: np.ndarray) -> np.ndarray:
     if v.size == 0:
         return np.zeros(0)
     cut = np.flatnonzero(np.diff(v) > np.maximum(0.15 * v[1:], 0.02)) + 1
-    return np.array([float(np.median(g)) for g in np.split(v, cut)])
+    # rounded to 1 um/s: cumulative-sum means carry 1e-15 noise that reads badly in reports
+    return np.array([round(float(np.median(g)), 6) for g in np.split(v, cut)])
 
 
 @dataclass

@@ -478,7 +478,7 @@ def _segment_speeds(log: Log, starts: np.ndarray, ends: np.ndarray) -> np.ndarra
                 mean = np.where(cnt > 0, (cs[i1] - cs[i0]) / np.maximum(cnt, 1),
                                 np.interp(0.5 * (starts + ends), c.t, v))
                 acc += mean
-            return acc / len(names)
+            return np.round(acc / len(names), 9)
     return out
 
 
