@@ -174,6 +174,12 @@ class SoilAdapter(ModelAdapter):
         return self.forces(theta, data)
 
 
+DRAWBAR_CAVEAT = ("drawbar form: calibrated K1..K3 absorb much of what is missing (bulldozing "
+                  "almost entirely), and its residual is mostly the form's own approximation of the "
+                  "wheel mechanics, so accepted terms may be proxies for that; diagnose --model soil "
+                  "to name physics")
+
+
 class DrawbarAdapter(ModelAdapter):
     """DP/W = K1 T/(r W) - K2 theta1/2 + K3 (methods.md 2.3), K1..K3 calibrated.
 
@@ -204,6 +210,7 @@ class DrawbarAdapter(ModelAdapter):
             raise NotEnoughDataError("drawbar model diagnosis needs a logged drawbar_pull channel")
         ref = _reference_soil(logs, self.soil_option)
         self.context = {"wheel": wheel, "reference_soil": ref}
+        notes.append(DRAWBAR_CAVEAT)
         return make_dataset(frame, self.outputs, self.primary, notes=notes)
 
     def predict(self, theta: dict[str, float], data: pd.DataFrame) -> dict[str, np.ndarray]:

@@ -191,6 +191,8 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
     after_sum = summary(sel.forced, ds) if sel.forced is not None else None
     unit = UNITS.get(ds.primary, "")
     msg = verdict_message(verdict, effect, cands, rs, list(with_), base_sum, after_sum, unit, ds.primary)
+    if model == "drawbar":
+        msg += " (drawbar form: terms may stand in for the form's approximation; use --model soil for physics)"
     vb = residual_views(adapter, ds, primary_residual(sel.base, ds), sel.base.names, sel.base.cov,
                         sel.base.fit.x, sel.base.fit.at_bound)
     va = None

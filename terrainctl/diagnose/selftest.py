@@ -71,3 +71,113 @@ EFFECTS = [
     )
 ]
 '''
+
+
+# Planted effects per model at realistic sizes, and how each replicate is simulated.
+SOIL_PLANTS: dict[str, dict[str, Any]] = {
+    "bulldozing": {"params": {}},
+    "slip-sinkage": {"params": {}},
+    "grouser": {"params": {}},
+    "rate-shear": {"params": {"beta": 0.08}},
+    "dynamics": {"params": {"inertia": 0.1}},
+    "temperature-torque": {"params": {"alpha": -0.002}, "duration": 30.0,
+                           "adapter": {"torque_constant": 1.2, "current_offset": 0.3}},
+}
+MCR_PLANTS: dict[str, dict[str, Any]] = {
+    "speed-dependence": {"params": {}},
+    "viscous": {"params": {}, "sim": {"amplitude": 1.4}},
+    "temperature-torque": {"params": {}, "starts": [30, 40, 50, 60, 70, 80]},
+}
+
+
+def _soil_case(seed: int, plant: str | None, model: str) -> tuple[list[Log], dict]:
+    from ..simulate.testbed import simulate_testbed
+    spec = SOIL_PLANTS.get(plant, {}) if plant else {}
+    eff = [(plant, dict(spec.get("params", {})))] if plant else []
+    log, _ = simulate_testbed(seed=seed, effects=eff, duration=spec.get("duration", 15.0))
+    return [log], dict(spec.get("adapter", {}))
+
+
+def _mcr_case(seed: int, plant: str | None) -> tuple[list[Log], dict]:
+    if not plant:
+        return robot_logs(seed), {}
+    spec = MCR_PLANTS[plant]
+    logs = robot_logs(seed, effects=[(plant, dict(spec["params"]))],
+                      temperature_starts=spec.get("starts"), **spec.get("sim", {}))
+    return logs, {}
+
+
+@dataclass
+class SelftestReport:
+    model: str
+    replicates: int
+    null_verdicts: list[str]
+    recovery: dict[str, list[str | None]]     # planted effect -> effect named per replicate
+    seconds: float
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def false_alarm_rate(self) -> float:
+        n = len(self.null_verdicts)
+        return sum(v != "no-missing-effect" for v in self.null_verdicts) / n if n else float("nan")
+
+    def recovery_rate(self, name: str) -> float:
+        got = self.recovery[name]
+        return sum(g == name for g in got) / len(got) if got else float("nan")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"model": self.model, "replicates": self.replicates,
+                "false_alarm_rate": self.false_alarm_rate, "null_verdicts": self.null_verdicts,
+                "recovery": {k: {"rate": self.recovery_rate(k), "named": v}
+                             for k, v in self.recovery.items()},
+                "seconds": self.seconds, "notes": self.notes}
+
+    def text(self) -> str:
+        lines = [f"selftest of `diagnose --model {self.model}` on fresh simulated replicates "
+                 f"({self.replicates} per case, {self.seconds:.0f} s)",
+                 f"  false alarms (no hidden effect): {self.false_alarm_rate:.0%} "
+                 f"({sum(v != 'no-missing-effect' for v in self.null_verdicts)}/{len(self.null_verdicts)}; "
+                 "target <= 5 %)"]
+        for k, got in self.recovery.items():
+            wrong = sorted({str(g) for g in got if g != k})
+            lines.append(f"  recovery of {k:<20} {self.recovery_rate(k):.0%}"
+                         + (f"  (otherwise: {', '.join(wrong)})" if wrong else ""))
+        lines.extend(f"  note: {n}" for n in self.notes)
+        return "\n".join(lines)
+
+
+def run_selftest(model: str, replicates: int = 5, seed: int = 0,
+                 effects_files: Sequence[str] = (),
+                 progress: Callable[[str], None] | None = None) -> SelftestReport:
+    """False-alarm rate on null replicates and recovery rate of each planted registry effect."""
+    import time
+
+    from .api import diagnose
+    t0 = time.time()
+    say = progress or (lambda _m: None)
+    plants = list(MCR_PLANTS) if model == "mcr" else (["bulldozing"] if model == "drawbar"
+                                                      else list(SOIL_PLANTS))
+    notes = []
+    if model == "drawbar":
+        notes.append("drawbar form: K1..K3 absorb bulldozing and the form's approximation error "
+                     "shows up as proxies; a high false-alarm rate here is the finding")
+
+    def case(s: int, plant: str | None) -> tuple[list[Log], dict]:
+        return _mcr_case(s, plant) if model == "mcr" else _soil_case(s, plant, model)
+
+    null: list[str] = []
+    for r in range(replicates):
+        logs, akw = case(10_000 + 97 * seed + r, None)
+        res = diagnose(logs, model, effects_files=effects_files, max_steps=1, seed=seed, **akw)
+        null.append(res.verdict)
+        say(f"null {r + 1}/{replicates}: {res.verdict}")
+    recovery: dict[str, list[str | None]] = {}
+    for k, plant in enumerate(plants):
+        got: list[str | None] = []
+        for r in range(replicates):
+            logs, akw = case(20_000 + 1000 * k + 97 * seed + r, plant)
+            res = diagnose(logs, model, effects_files=effects_files, max_steps=1, seed=seed, **akw)
+            got.append(res.effect)
+            say(f"{plant} {r + 1}/{replicates}: named {res.effect}")
+        recovery[plant] = got
+    return SelftestReport(model, replicates, null, recovery, time.time() - t0, notes)
