@@ -25,7 +25,6 @@ from dataclasses import asdict, dataclass
 from typing import Any, Sequence
 
 import numpy as np
-from scipy import signal
 
 from ..errors import UsageError
 from ..log import Log
@@ -408,6 +407,7 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
 
     # 2. rate tracking: second-order low-pass at the robot's bandwidth
     wn = 2 * np.pi * rp.bandwidth_hz
+    from scipy import signal  # lazy: keeps `terrainctl --help` fast
     bz, az = signal.bilinear([wn * wn], [1.0, 2 * rp.damping * wn, wn * wn], fs=rate_hz)
     w = signal.lfilter(bz, az, w_cmd)
     a_v = np.exp(-dt / rp.speed_tau_s)

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
-from scipy import signal
 
 from ..errors import UsageError
 from ..log import Log
@@ -189,6 +188,7 @@ def simulate_vibration(terrains: str | Sequence[str] | None = None, speed: float
 
     def run(tf, u):
         b, a = tf.discrete(rate_hz)
+        from scipy import signal  # lazy: keeps `terrainctl --help` fast
         return signal.lfilter(b, a, u)
 
     vz = run(vehicle.g1, x1 + x2 + x3 + x4)

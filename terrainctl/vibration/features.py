@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
-from scipy import signal
 
 from ..errors import NotEnoughDataError, UsageError
 from ..log import Log
@@ -109,6 +108,7 @@ _WINDOWS: dict[int, tuple[np.ndarray, float]] = {}
 
 def _hann(n: int) -> tuple[np.ndarray, float]:
     if n not in _WINDOWS:
+        from scipy import signal  # lazy: keeps `terrainctl --help` fast
         w = signal.get_window("hann", n)
         _WINDOWS[n] = (w, float(np.sum(w * w)))
     return _WINDOWS[n]

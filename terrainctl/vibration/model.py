@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import signal
 
 from ..errors import ModelFileError
 
@@ -37,6 +36,7 @@ class TransferFunction:
 
     def discrete(self, fs: float) -> tuple[np.ndarray, np.ndarray]:
         """Bilinear (Tustin) discretisation at sample rate fs."""
+        from scipy import signal  # lazy: keeps `terrainctl --help` fast
         return signal.bilinear(self.num, self.den, fs)
 
     def to_dict(self) -> dict[str, Any]:
