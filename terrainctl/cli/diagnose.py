@@ -47,12 +47,13 @@ def _print_human(d: dict) -> None:
                 out.append(f"  {s['name']:<28} {s['before']:.4g} [{s['before_ci'][0]:.3g}, {s['before_ci'][1]:.3g}]"
                            f" -> {s['after']:.4g} [{s['after_ci'][0]:.3g}, {s['after_ci'][1]:.3g}]")
     title = "re-screen of the rest of the registry" if d["with"] else "candidate effects"
-    out.append(f"{title} (accept: p_adj < 0.05, held-out gain > 1 % and better in most folds where it acts, dBIC < -10):")
-    out.append(f"  {'effect':<20} {'held-out gain':>13} {'RMSE':>8} {'p_adj':>9} {'dBIC':>9} {'folds':>6}  verdict")
+    out.append(f"{title} (accept: p_adj < 0.05, held-out gain > 2.5 % and better in most folds where it acts, dBIC < -10):")
+    out.append(f"  {'effect':<20} {'held-out gain':>13} {'RMSE':>8} {'p_adj':>9} {'dBIC':>9} {'folds':>6}  verdict"
+               "   (folds: better / where the term acts)")
     for c in d["candidates"]:
         mark = "ACCEPTED" if c["accepted"] else ("passes" if c["passes_gates"] else "")
-        why = mark or c["reason"]
-        folds = f"{c['folds_improved']}/{c['n_folds']}" if c["test"] != "not-testable" else "-"
+        why = mark or c["reason"].split("; ")[0]
+        folds = f"{c['folds_improved_active']}/{c['folds_active']}" if c["test"] != "not-testable" else "-"
         out.append(f"  {c['name']:<20} {_pct(c['heldout_gain']):>13} {_pct(c['heldout_rmse_change']):>8} "
                    f"{_num(c['p_adj'], '.2g'):>9} {_num(c['delta_bic'], '.1f'):>9} {folds:>6}  {why}")
     rs = d["residual_structure"]

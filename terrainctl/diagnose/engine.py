@@ -20,7 +20,10 @@ from .model import Composite, Dataset, FitResult, ModelAdapter, fit, jacobian_fd
 from .stats import andrews_bandwidth, hac_meat, holm, run_slices, score_test
 
 ALPHA = 0.05
-MIN_GAIN = 0.01          # held-out MSE gain needed (1 %)
+# Held-out MSE gain needed. diagnose.md used 1 %; on 15 s testbed runs 1 % let 2 of 20 null
+# replicates through (a 1-2 mm shear-radius change fits errors-in-variables structure of the
+# noisy slip and sinkage), 2.5 % none, while every planted effect gains >= 3 %.
+MIN_GAIN = 0.025
 FOLD_SHARE = 0.75        # ... and better in at least this share of folds (6 of 8)
 ACTIVE_RMS = 0.25        # a fold 'sees' an effect whose term moves it by 0.25 noise sd (RMS)
 MIN_ACTIVE_FOLDS = 3
@@ -203,7 +206,8 @@ class Candidate:
              "n_folds": self.n_folds, "test": self.test_kind,
              "heldout_rmse_change": self.heldout_rmse_change,
              "heldout_rmse_change_by_output": self.rmse_change_by_output,
-             "folds_active": self.folds_active, "passes_gates": self.passes,
+             "folds_active": self.folds_active,
+             "folds_improved_active": self.folds_improved_active, "passes_gates": self.passes,
              "reason": self.reason}
         if self.p_boot is not None:
             d["p_boot"] = self.p_boot
@@ -291,7 +295,7 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
         if not (p < ALPHA):
             fails.append(f"score test p_adj {p:.3g} >= {ALPHA}")
         if not (c.heldout_gain > MIN_GAIN):
-            fails.append(f"held-out gain {100 * c.heldout_gain:.1f} % <= {100 * MIN_GAIN:.0f} %")
+            fails.append(f"held-out gain {100 * c.heldout_gain:.1f} % <= {100 * MIN_GAIN:.1f} %")
         need = max(MIN_ACTIVE_FOLDS, math.ceil(FOLD_SHARE * c.folds_active))
         if c.folds_active < MIN_ACTIVE_FOLDS or c.folds_improved_active < need:
             fails.append(f"better in {c.folds_improved_active} of {c.folds_active} folds where it "

@@ -63,6 +63,27 @@ def write_plots(res: Any, out_dir: str | Path) -> list[Path]:
     fig.tight_layout()
     paths.append(_save(fig, out / "overlay.png"))
 
+    # 1b. residual traces per run: where in each run the model misses
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.0 * ncol, 1.8 * nrow), squeeze=False,
+                             sharey=True)
+    for k, run in enumerate(runs):
+        ax = axes[k // ncol][k % ncol]
+        m = labels == run
+        ax.plot(t[m] - t[m][0], y[m] - base_pred[m], "-", lw=0.8, color="C3", label="baseline")
+        if after_state is not None:
+            ax.plot(t[m] - t[m][0], y[m] - after_state.pred[prim][m], "-", lw=0.8, color="C2",
+                    label="with " + "+".join(res.with_))
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_title(run, fontsize=8)
+        ax.tick_params(labelsize=7)
+    for k in range(len(runs), nrow * ncol):
+        axes[k // ncol][k % ncol].axis("off")
+    axes[0][0].legend(fontsize=6)
+    axes[0][0].set_ylabel(f"residual {prim} [{unit}]", fontsize=8)
+    fig.suptitle("measured - model per run (time in run, s)", fontsize=9)
+    fig.tight_layout()
+    paths.append(_save(fig, out / "residuals.png"))
+
     # 2. binned residuals (before and after) for the most structured variables
     views = [("baseline", res.views_before)]
     if res.views_after is not None:
@@ -117,8 +138,9 @@ def write_plots(res: Any, out_dir: str | Path) -> list[Path]:
         gains = [100 * c.heldout_gain for c in cands][::-1]
         cols = ["C2" if c.accepted else ("C1" if c.passes else "0.6") for c in cands][::-1]
         ax.barh(names, gains, color=cols)
-        ax.axvline(1.0, color="k", lw=0.6, ls="--")
-        ax.set_xlabel("held-out MSE gain by run [%] (dashed: 1 % gate)", fontsize=8)
+        from .engine import MIN_GAIN
+        ax.axvline(100 * MIN_GAIN, color="k", lw=0.6, ls="--")
+        ax.set_xlabel(f"held-out MSE gain by run [%] (dashed: {100 * MIN_GAIN:.1f} % gate)", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.set_title(res.message[:80], fontsize=7)
         fig.tight_layout()

@@ -1,0 +1,47 @@
+"""Speed of `diagnose`: one full screening of every registry candidate on ~10k samples.
+
+Goal: < 10 s on the project machine (2 cores, shared). Prints the figures; not a timed test.
+Run: /work/venv/bin/python benchmarks/diagnose.py [--bootstrap B]
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+
+
+def main() -> None:
+    from terrainctl.diagnose import diagnose
+    from terrainctl.diagnose.selftest import robot_logs
+    from terrainctl.simulate.testbed import simulate_testbed
+
+    B = int(sys.argv[sys.argv.index("--bootstrap") + 1]) if "--bootstrap" in sys.argv else 0
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    # soil: 8 runs x 125 s at 10 Hz = 10 000 samples, each sample 3 outputs (W, T, DP)
+    log, _ = simulate_testbed(seed=1, effects=[("bulldozing", {})], duration=125.0)
+    t0 = time.perf_counter()
+    res = diagnose([log], "soil", max_steps=1, bootstrap=B)
+    dt = time.perf_counter() - t0
+    n_c = sum(c.test_kind != "not-testable" for c in res.candidates)
+    print(f"soil: {res.data['n_samples']} samples x {len(res.data['outputs'])} outputs, "
+          f"{n_c} candidates screened (score test, leave-one-run-out, BIC), black box, views: "
+          f"{dt:.1f} s -> {res.verdict} {res.effect}" + (f" (bootstrap B={B})" if B else ""))
+    # mcr: 6 VFR runs, ~6000 increasing-rate samples; repeat twice for ~12k
+    logs = robot_logs(1, effects=[("speed-dependence", {})]) + robot_logs(2)
+    t0 = time.perf_counter()
+    res = diagnose(logs, "mcr", max_steps=1, bootstrap=B)
+    dt = time.perf_counter() - t0
+    print(f"mcr: {res.data['n_samples']} samples, {len(res.candidates)} candidates: {dt:.1f} s "
+          f"-> {res.verdict} {res.effect}")
+    log, _ = simulate_testbed(seed=2, duration=125.0)
+    t0 = time.perf_counter()
+    res = diagnose([log], "drawbar", max_steps=1)
+    print(f"drawbar: {res.data['n_samples']} samples: {time.perf_counter() - t0:.1f} s")
+    _ = np
+
+
+if __name__ == "__main__":
+    main()
