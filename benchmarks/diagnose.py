@@ -22,6 +22,15 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     # soil: 8 runs x 125 s at 10 Hz = 10 000 samples, each sample 3 outputs (W, T, DP)
     log, _ = simulate_testbed(seed=1, effects=[("bulldozing", {})], duration=125.0)
+    from terrainctl.diagnose.adapters import SoilAdapter
+    from terrainctl.diagnose.effects import builtin_registry
+    from terrainctl.diagnose.engine import forward_select
+    ad = SoilAdapter()
+    ds = ad.dataset([log])
+    t0 = time.perf_counter()
+    forward_select(ad, ds, builtin_registry().for_model("soil"), max_steps=1)
+    print(f"soil: base fit + screening of all 6 candidates on {ds.n} samples: "
+          f"{time.perf_counter() - t0:.1f} s (goal < 10 s)")
     t0 = time.perf_counter()
     res = diagnose([log], "soil", max_steps=1, bootstrap=B)
     dt = time.perf_counter() - t0
@@ -30,7 +39,7 @@ def main() -> None:
           f"{n_c} candidates screened (score test, leave-one-run-out, BIC), black box, views: "
           f"{dt:.1f} s -> {res.verdict} {res.effect}" + (f" (bootstrap B={B})" if B else ""))
     # mcr: 6 VFR runs, ~6000 increasing-rate samples; repeat twice for ~12k
-    logs = robot_logs(1, effects=[("speed-dependence", {})]) + robot_logs(2)
+    logs = robot_logs(1, effects=[("speed-dependence", {})]) + robot_logs(2, effects=[("speed-dependence", {})])
     t0 = time.perf_counter()
     res = diagnose(logs, "mcr", max_steps=1, bootstrap=B)
     dt = time.perf_counter() - t0

@@ -124,7 +124,7 @@ def test_csv_runs_are_grouped(tmp_path, make_log):
     d = tmp_path / "husky"
     d.mkdir()
     for name in ("imu_03.csv", "pro_03.csv", "imu_04.csv", "pro_04.csv"):
-        make_log(d / name)
+        make_log(d / name, parts=(name[:3],))
     found = collect_inputs([str(d / "*.csv")])
     assert [[p.name for p in r] for r in found.runs] == [["imu_03.csv", "pro_03.csv"],
                                                           ["imu_04.csv", "pro_04.csv"]]
