@@ -42,7 +42,7 @@ def plot_segments(result: McrResult, out_dir: Path, max_runs: int = 6,
                   max_span_s: float = 60.0) -> list[Path]:
     """Rate of turn (bias removed) with kept segments shaded green, rejected ones grey."""
     plt = _plt()
-    paths = []
+    paths: list[Path] = []
     for r in result.runs[:max_runs]:
         seg = r.data.segmentation
         t0 = float(seg.t[0]) if seg.t.size else 0.0
@@ -67,7 +67,12 @@ def plot_segments(result: McrResult, out_dir: Path, max_runs: int = 6,
                      f"(shaded green; grey = rejected or after rest)", fontsize=9)
         ax.legend(loc="upper right", fontsize=8)
         fig.tight_layout()
-        paths.append(_save(fig, out_dir / f"mcr_segments_{_safe(r.run)}.png"))
+        # File named after the log's own name (not its full path); runs sharing a name get a suffix.
+        stem = _safe(Path(r.run).name)
+        target = out_dir / f"mcr_segments_{stem}.png"
+        if target in paths:
+            target = out_dir / f"mcr_segments_{stem}_{len(paths)}.png"
+        paths.append(_save(fig, target))
     return paths
 
 
