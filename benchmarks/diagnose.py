@@ -27,17 +27,19 @@ def main() -> None:
     from terrainctl.diagnose.engine import forward_select
     ad = SoilAdapter()
     ds = ad.dataset([log])
-    t0 = time.perf_counter()
+    # CPU seconds too: on a shared machine the wall time says more about the neighbours.
+    t0, c0 = time.perf_counter(), time.process_time()
     forward_select(ad, ds, builtin_registry().for_model("soil"), max_steps=1)
     print(f"soil: base fit + screening of all 6 candidates on {ds.n} samples: "
-          f"{time.perf_counter() - t0:.1f} s (goal < 10 s)")
-    t0 = time.perf_counter()
+          f"{time.perf_counter() - t0:.1f} s, {time.process_time() - c0:.1f} s CPU (goal < 10 s)")
+    t0, c0 = time.perf_counter(), time.process_time()
     res = diagnose([log], "soil", max_steps=1, bootstrap=B)
     dt = time.perf_counter() - t0
+    dc = time.process_time() - c0
     n_c = sum(c.test_kind != "not-testable" for c in res.candidates)
     print(f"soil: {res.data['n_samples']} samples x {len(res.data['outputs'])} outputs, "
           f"{n_c} candidates screened (score test, leave-one-run-out, BIC), black box, views: "
-          f"{dt:.1f} s -> {res.verdict} {res.effect}" + (f" (bootstrap B={B})" if B else ""))
+          f"{dt:.1f} s, {dc:.1f} s CPU -> {res.verdict} {res.effect}" + (f" (bootstrap B={B})" if B else ""))
     # mcr: 6 VFR runs, ~6000 increasing-rate samples; repeat twice for ~12k
     logs = robot_logs(1, effects=[("speed-dependence", {})]) + robot_logs(2, effects=[("speed-dependence", {})])
     t0 = time.perf_counter()

@@ -108,6 +108,56 @@ def testbed_frame(logs: Sequence[Log], wheel_radius: float | None = None,
     return frame, wheel, notes
 
 
+class _ContactCache:
+    """The last few Wong–Reece contact sums (wong_reece.ContactSums), by their exact inputs.
+
+    The sums hold all of the quadrature; c, phi, K and the shear scale only recombine them. So a
+    finite-difference column of c, phi or K, of an effect added to the forces (bulldozing,
+    dynamics, temperature-torque) or of the shear scale (rate-shear), and the plain forces an
+    effect is compared against, cost a recombination instead of a quadrature."""
+
+    def __init__(self, budget_bytes: float = 64e6, max_entries: int = 8) -> None:
+        self.budget = budget_bytes
+        self.max_entries = max_entries
+        self.entries: list[tuple[tuple, tuple[np.ndarray, ...], Any]] = []
+
+    def get(self, wheel: Any, theta1: np.ndarray, slip: np.ndarray, c1: float, c2: float,
+            n: float, k: float, shear_radius: Any, nodes: int) -> Any:
+        from ..terramechanics.wong_reece import contact_sums
+        rs = None if shear_radius is None else np.asarray(shear_radius, dtype=np.float64)
+        arrays = (np.asarray(theta1, dtype=np.float64), np.asarray(slip, dtype=np.float64)) \
+            + ((rs,) if rs is not None and rs.ndim else ())
+        key = (float(wheel.radius), float(wheel.width), float(c1), float(c2), float(n), float(k),
+               int(nodes), None if rs is None or rs.ndim else float(rs), len(arrays))
+        for pos, (k0, a0, sums) in enumerate(self.entries):
+            if k0 == key and all(np.array_equal(a, b) for a, b in zip(a0, arrays)):
+                self.entries.insert(0, self.entries.pop(pos))
+                return sums
+        sums = contact_sums(arrays[0], arrays[1], wheel, c1, c2, n, k, shear_radius=shear_radius,
+                            nodes=nodes)
+        # ~12 float arrays per entry: keep within the memory budget on large datasets.
+        keep = int(max(1, min(self.max_entries, self.budget // (96 * max(arrays[0].size, 1)))))
+        self.entries = [(key, tuple(a.copy() for a in arrays), sums)] + self.entries[:keep - 1]
+        return sums
+
+
+_CONTACT = _ContactCache()
+
+
+def soil_forces(context: dict[str, Any], theta: dict[str, float], data: pd.DataFrame,
+                theta1: Any = None, *, shear_scale: Any = 1.0,
+                shear_radius: Any = None) -> dict[str, np.ndarray]:
+    """W, T, DP of the Wong–Reece wheel for the soil adapter's parameters theta (K, c, phi, k,
+    c1, c2; n from the context) at the logged sinkage, or at entry angle theta1 when given."""
+    from ..terramechanics.wong_reece import forces_from_sums
+    th1 = data["theta1"].to_numpy(float) if theta1 is None else theta1
+    sums = _CONTACT.get(context["wheel"], th1, data["slip"].to_numpy(float), theta["c1"],
+                        theta["c2"], context["n"], theta["k"], shear_radius,
+                        context.get("nodes", SoilAdapter.nodes))
+    W, T, DP = forces_from_sums(sums, 0.0, theta["K"], theta["c"], theta["phi"], shear_scale)
+    return {"W": W, "T": T, "DP": DP}
+
+
 class SoilAdapter(ModelAdapter):
     """Wong–Reece rigid wheel fitted jointly to W, T and DP (measured sinkage gives theta1).
 
@@ -154,21 +204,10 @@ class SoilAdapter(ModelAdapter):
         self.outputs, self.primary = outputs, primary
         return make_dataset(frame, outputs, primary, notes=notes)
 
-    def soil_dict(self, theta: dict[str, float]) -> dict[str, float]:
-        return {"n": self.context["n"], "K": theta["K"], "c": theta["c"], "phi": theta["phi"],
-                "k": theta["k"]}
-
     def forces(self, theta: dict[str, float], data: pd.DataFrame, theta1: Any = None,
                **kw: Any) -> dict[str, np.ndarray]:
-        from ..terramechanics.wong_reece import wheel_forces
-        th1 = data["theta1"].to_numpy(float) if theta1 is None else theta1
-        W, T, DP = wheel_forces(th1, data["slip"].to_numpy(float), self.soil_dict(theta),
-                                self.context["wheel"], theta["c1"], theta["c2"],
-                                nodes=self.context.get("nodes", self.nodes), **kw)
-        out = {"W": W, "T": T}
-        if "DP" in self.outputs:
-            out["DP"] = DP
-        return out
+        out = soil_forces(self.context, theta, data, theta1, **kw)
+        return {k: v for k, v in out.items() if k in self.outputs}
 
     def predict(self, theta: dict[str, float], data: pd.DataFrame) -> dict[str, np.ndarray]:
         return self.forces(theta, data)

@@ -22,13 +22,8 @@ def _col(data: pd.DataFrame, name: str) -> np.ndarray:
 
 
 def _soil_forces(base: Base, data: pd.DataFrame, **kw) -> dict[str, np.ndarray]:
-    from ..terramechanics.wong_reece import wheel_forces
-    p, ctx = base.params, base.context
-    soil = {"n": ctx["n"], "K": p["K"], "c": p["c"], "phi": p["phi"], "k": p["k"]}
-    th1 = kw.pop("theta1", _col(data, "theta1"))
-    W, T, DP = wheel_forces(th1, _col(data, "slip"), soil, ctx["wheel"], p["c1"], p["c2"],
-                            nodes=ctx.get("nodes", 8), **kw)
-    out = {"W": W, "T": T, "DP": DP}
+    from .adapters import soil_forces
+    out = soil_forces(base.context, base.params, data, kw.pop("theta1", None), **kw)
     return {k: v for k, v in out.items() if k in base}
 
 

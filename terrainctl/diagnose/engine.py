@@ -226,6 +226,26 @@ def missing_variables(effect: Effect, ds: Dataset) -> list[str]:
             or not np.isfinite(ds.frame[v].to_numpy(float)).all()]
 
 
+def null_start(state: State, comp1: Composite) -> np.ndarray:
+    """The current optimum, extended by the new effects' null values."""
+    return np.concatenate([state.fit.x, comp1.x0[state.comp.x0.size:]])
+
+
+def gauss_newton_start(state: State, comp1: Composite, G: np.ndarray) -> np.ndarray:
+    """Start for the fit of state's model plus new effects: one bounded Gauss-Newton step on
+    [J, G] (G: the new columns at their null) from state's optimum, the score test's own
+    linearisation. The null puts a scale-like term on its bound, where the first steps of the
+    bounded fit are confined by the bound scaling; this start is inside, in the joint direction
+    of base parameters and term, and an unbounded step clipped to the bounds would not be."""
+    x_null = null_start(state, comp1)
+    A = np.hstack([state.fit.jac, G]) * comp1.scale[None, :]
+    lb = np.minimum((comp1.lower - x_null) / comp1.scale, 0.0)
+    ub = np.maximum((comp1.upper - x_null) / comp1.scale, 0.0)
+    Q, R = np.linalg.qr(A)
+    sol = lsq_linear(R, Q.T @ state.resid, bounds=(lb, ub), method="bvls", max_iter=200)
+    return np.clip(x_null + sol.x * comp1.scale, comp1.lower, comp1.upper)
+
+
 def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequence[Effect],
            exact_cv: bool = False) -> Screen:
     """Score test on [J, g] (HAC/cluster) + Holm, held-out gain by fold, delta BIC."""
@@ -244,7 +264,7 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
                                  reason=f"needs channel(s) {', '.join(miss)}"))
             continue
         comp1 = Composite(adapter, state.comp.effects + [eff])
-        x_null = np.concatenate([state.fit.x, comp1.x0[state.comp.x0.size:]])
+        x_null = null_start(state, comp1)
         cols = list(range(state.comp.x0.size, comp1.x0.size))
         G = jacobian_fd(comp1, x_null, ds, allrows, state.weights, cols)
         Gs[eff.name] = G
@@ -256,10 +276,7 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
             out.append(Candidate(eff.name, float("nan"), float("nan"), float("nan"), float("nan"), 0,
                                  K, False, {}, "not-testable", float("nan"), reason=reason))
             continue
-        # One Gauss-Newton step on [J, G] is a good start for the candidate's own fit.
-        step, *_ = np.linalg.lstsq(np.hstack([Js, G * comp1.scale[cols][None, :]]), state.resid,
-                                   rcond=None)
-        x_start = np.clip(x_null + step * comp1.scale, comp1.lower, comp1.upper)
+        x_start = gauss_newton_start(state, comp1, G)
         s1 = build_state(adapter, ds, comp1.effects, state.weights, x_start, exact_cv=exact_cv,
                          max_nfev=CANDIDATE_NFEV)
         states[eff.name] = s1
@@ -320,6 +337,12 @@ def bootstrap_maxt(ds: Dataset, state: State, scr: Screen, B: int, seed: int = 0
     cands = [c for c in scr.candidates if c.name in scr.G]
     if not cands or B <= 0:
         return
+    with one_blas_thread():
+        _bootstrap_maxt(ds, state, scr, cands, B, seed, block_s)
+
+
+def _bootstrap_maxt(ds: Dataset, state: State, scr: Screen, cands: list[Candidate], B: int,
+                    seed: int, block_s: float) -> None:
     rng = np.random.default_rng(seed)
     n_out = len(ds.outputs)
     n = ds.n
@@ -362,16 +385,34 @@ class Selection:
     final: State                    # the model after forced + selected effects
 
 
+def one_blas_thread():
+    """The fits' dense algebra (an SVD of the n x p Jacobian per iteration, QRs per fold) is
+    small per call: spread over OpenBLAS threads, the soil screen of benchmarks/diagnose.py took
+    10.9 s CPU and 48 s wall instead of 4.2 s and 21 s with one thread (2 cores shared with
+    other jobs)."""
+    from threadpoolctl import threadpool_limits
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequence[Effect],
                    forced: Sequence[Effect] = (), max_steps: int = 3,
                    exact_cv: bool = False) -> Selection:
+    with one_blas_thread():
+        return _forward_select(adapter, ds, registry_effects, forced, max_steps, exact_cv)
+
+
+def _forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequence[Effect],
+                    forced: Sequence[Effect], max_steps: int, exact_cv: bool) -> Selection:
     weights, first = output_weights(adapter, ds)
     base = build_state(adapter, ds, [], weights, first.x, exact_cv=exact_cv)
     current = base
     forced_state = None
     if forced:
-        x0 = Composite(adapter, list(forced)).start(base.params())
-        forced_state = build_state(adapter, ds, list(forced), weights, x0, exact_cv=exact_cv)
+        comp = Composite(adapter, list(forced))
+        G = jacobian_fd(comp, null_start(base, comp), ds, np.arange(ds.n), weights,
+                        list(range(base.comp.x0.size, comp.x0.size)))
+        forced_state = build_state(adapter, ds, list(forced), weights,
+                                   gauss_newton_start(base, comp, G), exact_cv=exact_cv)
         current = forced_state
     taken = {e.name for e in forced}
     steps: list[Screen] = []

@@ -209,6 +209,9 @@ def stack_targets(ds: Dataset, idx: np.ndarray, weights: dict[str, float]) -> np
     return np.concatenate([ds.frame[o].to_numpy(float)[idx] * weights[o] for o in ds.outputs])
 
 
+FD_STEP = 1e-6      # forward-difference step in scaled parameters (typical magnitude 1)
+
+
 def fit(comp: Composite, ds: Dataset, idx: np.ndarray, weights: dict[str, float],
         x0: np.ndarray | None = None, max_nfev: int = 200) -> FitResult:
     """Bounded least squares of the weighted stacked residual over rows idx."""
@@ -217,22 +220,35 @@ def fit(comp: Composite, ds: Dataset, idx: np.ndarray, weights: dict[str, float]
     x0 = comp.start() if x0 is None else np.clip(np.asarray(x0, float), comp.lower, comp.upper)
     scale = comp.scale
 
+    last: dict[str, np.ndarray] = {}
+
     def fun(u: np.ndarray) -> np.ndarray:
         r = comp.stacked(u * scale, data, weights) - y
-        return np.where(np.isfinite(r), r, 1e6)
+        r = np.where(np.isfinite(r), r, 1e6)
+        last["u"], last["r"] = u.copy(), r
+        return r
 
     lb, ub = comp.lower / scale, comp.upper / scale
+
+    def jac(u: np.ndarray) -> np.ndarray:
+        # Forward differences with absolute steps in the scaled variables. least_squares'
+        # diff_step is relative to |u|: at an effect's null on its bound (u ~ 1e-10 once made
+        # strictly feasible) the step is ~1e-16 and the column rounding noise, of random sign;
+        # with a sign into the bound the fit stopped at once. Steps go to the feasible side.
+        f0 = last["r"] if "u" in last and np.array_equal(last["u"], u) else fun(u)
+        return forward_differences(fun, u, f0, ub, FD_STEP * np.maximum(1.0, np.abs(u)),
+                                   range(u.size))
+
     u0 = np.clip(x0 / scale, lb, ub)
-    # A start exactly on a bound gives a one-sided FD step there; least_squares handles it.
-    sol = least_squares(fun, u0, bounds=(lb, ub), method="trf", x_scale=1.0,
-                        diff_step=1e-6, max_nfev=max_nfev)
+    sol = least_squares(fun, u0, jac=jac, bounds=(lb, ub), method="trf", x_scale=1.0,
+                        max_nfev=max_nfev)
     x = sol.x * scale
-    jac = sol.jac / scale[None, :]
+    jac_x = sol.jac / scale[None, :]
     r = sol.fun
     span = comp.upper - comp.lower
     at_bound = [n for n, v, lo, hi, w in zip(comp.names, x, comp.lower, comp.upper, span)
                 if np.isfinite(w) and (abs(v - lo) < 1e-6 * w or abs(v - hi) < 1e-6 * w)]
-    return FitResult(x, list(comp.names), float(r @ r), int(r.size), np.asarray(jac),
+    return FitResult(x, list(comp.names), float(r @ r), int(r.size), np.asarray(jac_x),
                      bool(sol.success), at_bound)
 
 
@@ -241,18 +257,25 @@ def residual_vector(comp: Composite, x: np.ndarray, ds: Dataset, idx: np.ndarray
     return stack_targets(ds, idx, weights) - comp.stacked(x, ds.frame.iloc[idx], weights)
 
 
+def forward_differences(f: Any, x: np.ndarray, f0: np.ndarray, upper: np.ndarray,
+                        steps: np.ndarray, cols: Sequence[int]) -> np.ndarray:
+    """Columns (f(x + h e_c) - f0) / h for c in cols; a step that would pass ``upper`` goes
+    backwards instead (into the feasible side, also for a null sitting on its lower bound)."""
+    out = np.empty((f0.size, len(cols)))
+    for j, c in enumerate(cols):
+        xp = x.copy()
+        xp[c] = x[c] + steps[c] if x[c] + steps[c] <= upper[c] else x[c] - steps[c]
+        out[:, j] = (f(xp) - f0) / (xp[c] - x[c])
+    return out
+
+
 def jacobian_fd(comp: Composite, x: np.ndarray, ds: Dataset, idx: np.ndarray,
                 weights: dict[str, float], cols: Sequence[int]) -> np.ndarray:
     """d(weighted prediction)/dx for the given parameter columns (forward differences into the
     feasible side, so an effect whose null sits on a bound is differentiated inside)."""
     data = ds.frame.iloc[idx]
-    f0 = comp.stacked(x, data, weights)
-    out = np.empty((f0.size, len(cols)))
-    for j, c in enumerate(cols):
-        h = 1e-4 * comp.scale[c]
-        if x[c] + h > comp.upper[c]:
-            h = -h
-        xp = x.copy()
-        xp[c] += h
-        out[:, j] = (comp.stacked(xp, data, weights) - f0) / h
-    return out
+
+    def f(xx: np.ndarray) -> np.ndarray:
+        return comp.stacked(xx, data, weights)
+
+    return forward_differences(f, x, f(x), comp.upper, 1e-4 * comp.scale, cols)

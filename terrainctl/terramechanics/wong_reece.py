@@ -83,41 +83,99 @@ def wheel_forces(theta1: Any, slip: Any, soil: SoilLike, wheel: Wheel, c1: Any, 
         arrays.append(shear_radius)
     shape = np.broadcast_shapes(*(np.shape(a) for a in arrays))
     shape = shape if shape else (1,)
-    size = int(np.prod(shape))
 
-    def flat(a: Any) -> np.ndarray:
-        return np.broadcast_to(np.asarray(a, dtype=np.float64), shape).reshape(size)
+    def full(a: Any) -> np.ndarray:
+        return np.broadcast_to(np.asarray(a, dtype=np.float64), shape)
 
-    th1 = flat(theta1)
-    i = flat(slip)
-    th2 = flat(theta2)
-    r, b = float(wheel.radius), float(wheel.width)
-    rs = flat(r if shear_radius is None else shear_radius)
-    n, kc, kphi = flat(p["n"]), flat(p["k_c"]), flat(p["k_phi"])
-    coh, tphi, kk = flat(p["c"]), np.tan(flat(p["phi"])), flat(p["k"])
-    scale = flat(shear_scale)
-
-    cc1, cc2 = flat(c1), flat(c2)
-    W = np.empty(size)
-    T = np.empty(size)
-    DP = np.empty(size)
-    # Blocks of CHUNK samples keep the (samples x nodes) temporaries in cache: ~2.5x faster
-    # than one pass over 10 000 samples.
-    for lo in range(0, size, CHUNK):
-        sl = slice(lo, min(lo + CHUNK, size))
-        W[sl], T[sl], DP[sl] = _forces_flat(th1[sl], i[sl], th2[sl], rs[sl], n[sl], kc[sl],
-                                            kphi[sl], coh[sl], tphi[sl], kk[sl], scale[sl],
-                                            cc1[sl], cc2[sl], r, b, nodes)
-    return W.reshape(shape), T.reshape(shape), DP.reshape(shape)
+    sums = contact_sums(full(theta1), slip, wheel, c1, c2, p["n"], p["k"], theta2,
+                        shear_radius=shear_radius, nodes=nodes)
+    return forces_from_sums(sums, p["k_c"], p["k_phi"], p["c"], p["phi"], shear_scale)
 
 
 CHUNK = 512
 
 
-def _forces_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray, n: np.ndarray,
-                 kc: np.ndarray, kphi: np.ndarray, coh: np.ndarray, tphi: np.ndarray,
-                 kk: np.ndarray, scale: np.ndarray, c1: np.ndarray, c2: np.ndarray, r: float,
-                 b: float, nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+@dataclass(frozen=True)
+class ContactSums:
+    """Per-sample quadrature sums that hold all of the contact geometry.
+
+    With s = sigma / modulus (the normal stress shape), E = 1 - exp(-j/k) (the mobilised share
+    of the shear strength) and w the quadrature weights of both sides:
+    s_cos = sum w s cos th, s_sin = sum w s sin th, e_sin = sum w E sin th,
+    es_sin = sum w s E sin th, e_cos, es_cos likewise, e = sum w E, es = sum w s E.
+    W, T and DP are linear in the modulus, c and modulus tan phi given these (forces_from_sums),
+    so a change of only those parameters (or of shear_scale) needs no new quadrature."""
+
+    s_cos: np.ndarray
+    s_sin: np.ndarray
+    e_sin: np.ndarray
+    es_sin: np.ndarray
+    e_cos: np.ndarray
+    es_cos: np.ndarray
+    e: np.ndarray
+    es: np.ndarray
+    rs: np.ndarray       # shear radius per sample (m)
+    n: np.ndarray        # pressure-sinkage exponent per sample
+    radius: float
+    width: float
+    shape: tuple[int, ...]
+
+
+def contact_sums(theta1: Any, slip: Any, wheel: Wheel, c1: Any, c2: Any, n: Any, k: Any,
+                 theta2: Any = 0.0, *, shear_radius: Any = None,
+                 nodes: int = DEFAULT_NODES) -> ContactSums:
+    """The quadrature part of the Wong–Reece integrals (everything but modulus, c, phi and the
+    shear scale) at entry angle ``theta1`` [rad], slip, theta_m = (c1 + c2 i) theta1, exponent
+    ``n`` and shear modulus ``k`` [m]. Arguments broadcast against each other."""
+    arrays = [theta1, slip, c1, c2, theta2, n, k]
+    if shear_radius is not None:
+        arrays.append(shear_radius)
+    shape = np.broadcast_shapes(*(np.shape(a) for a in arrays))
+    shape = shape if shape else (1,)
+    size = int(np.prod(shape))
+
+    def flat(a: Any) -> np.ndarray:
+        return np.broadcast_to(np.asarray(a, dtype=np.float64), shape).reshape(size)
+
+    r, b = float(wheel.radius), float(wheel.width)
+    th1, i, th2 = flat(theta1), flat(slip), flat(theta2)
+    rs = flat(r if shear_radius is None else shear_radius)
+    nn, kk, cc1, cc2 = flat(n), flat(k), flat(c1), flat(c2)
+    out = np.empty((8, size))
+    # Blocks of CHUNK samples keep the (samples x nodes) temporaries in cache: ~2.5x faster
+    # than one pass over 10 000 samples.
+    for lo in range(0, size, CHUNK):
+        sl = slice(lo, min(lo + CHUNK, size))
+        out[:, sl] = _sums_flat(th1[sl], i[sl], th2[sl], rs[sl], nn[sl], kk[sl], cc1[sl],
+                                cc2[sl], r, nodes)
+    return ContactSums(*out, rs=rs, n=nn, radius=r, width=b, shape=tuple(shape))
+
+
+def forces_from_sums(sums: ContactSums, k_c: Any, k_phi: Any, c: Any, phi: Any,
+                     shear_scale: Any = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(W, T, DP) from the contact sums and the soil's strength parameters (each broadcast to
+    the sums' shape):
+    W = r b M s_cos + r_s b f (c e_sin + M tan phi es_sin), DP = r_s b f (c e_cos +
+    M tan phi es_cos) - r b M s_sin, T = r_s^2 b f (c e + M tan phi es), M = (k_c/b + k_phi)
+    r^n the modulus, f the shear scale."""
+    shape, size = sums.shape, int(np.prod(sums.shape))
+
+    def flat(a: Any) -> np.ndarray:
+        return np.broadcast_to(np.asarray(a, dtype=np.float64), shape).reshape(size)
+
+    r, b, rs = sums.radius, sums.width, sums.rs
+    M = (flat(k_c) / b + flat(k_phi)) * r ** sums.n
+    coh, mt = flat(c), M * np.tan(flat(phi))
+    frs = flat(shear_scale) * rs * b
+    W = r * b * M * sums.s_cos + frs * (coh * sums.e_sin + mt * sums.es_sin)
+    DP = frs * (coh * sums.e_cos + mt * sums.es_cos) - r * b * M * sums.s_sin
+    T = frs * rs * (coh * sums.e + mt * sums.es)
+    return W.reshape(shape), T.reshape(shape), DP.reshape(shape)
+
+
+def _sums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray, n: np.ndarray,
+               kk: np.ndarray, c1: np.ndarray, c2: np.ndarray, r: float,
+               nodes: int) -> np.ndarray:
     thm = np.clip((c1 + c2 * i) * th1, th2, th1)
     x, w = _gauss(nodes)
     # Front [theta_m, theta1] and rear [theta2, theta_m] on one (size, 2m) grid.
@@ -132,17 +190,14 @@ def _forces_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray
     th_eq = th1[:, None] - (rear - th2[:, None]) * ((th1 - thm) / span_rear)[:, None]
     arg = np.concatenate([np.cos(th_eq), cos_t[:, m:]], axis=1) - np.cos(th1)[:, None]
     np.maximum(arg, 0.0, out=arg)
-    modulus = (kc / b + kphi) * r ** n
     # One exponent for all samples is the usual case, and a scalar power is ~3x faster.
-    powed = arg ** n[0] if np.all(n == n[0]) else arg ** n[:, None]
-    sigma = modulus[:, None] * powed
+    ws = wt * (arg ** n[0] if np.all(n == n[0]) else arg ** n[:, None])
     jdisp = rs[:, None] * (th1[:, None] - th) - r * (1.0 - i)[:, None] * (np.sin(th1)[:, None] - sin_t)
-    tau = (coh[:, None] + sigma * tphi[:, None]) * (-np.expm1(-jdisp / kk[:, None])) * scale[:, None]
-
-    W = r * b * np.sum(wt * sigma * cos_t, axis=1) + rs * b * np.sum(wt * tau * sin_t, axis=1)
-    DP = rs * b * np.sum(wt * tau * cos_t, axis=1) - r * b * np.sum(wt * sigma * sin_t, axis=1)
-    T = rs ** 2 * b * np.sum(wt * tau, axis=1)
-    return W, T, DP
+    mob = -np.expm1(-jdisp / kk[:, None])
+    we, wes = wt * mob, ws * mob
+    dot = lambda a, c: np.einsum("ij,ij->i", a, c)  # noqa: E731
+    return np.stack([dot(ws, cos_t), dot(ws, sin_t), dot(we, sin_t), dot(wes, sin_t),
+                     dot(we, cos_t), dot(wes, cos_t), we.sum(axis=1), wes.sum(axis=1)])
 
 
 THETA1_MIN = 1e-5      # rad: below this the wheel is on rigid ground for every practical load
