@@ -6,7 +6,8 @@ FitOptions and do their own printing/writing through cli.common.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
@@ -42,6 +43,9 @@ class FitOptions:
     slip_min: float = 0.0
     slip_max: float = 0.95
     side: str = "both"
+    # soil wong-reece: parameters known from other tests, in the soil table's units
+    # (terramechanics.estimate.KNOWN_UNITS); the fit holds them fixed.
+    known: dict[str, float] = field(default_factory=dict)
 
 
 @app.command("fit")
@@ -70,6 +74,8 @@ def fit_cmd(
     slip_min: float = typer.Option(0.0, "--slip-min", help="Keep samples with slip >= this."),
     slip_max: float = typer.Option(0.95, "--slip-max", help="Keep samples with slip <= this."),
     side: str = typer.Option("both", "--side", help="mcr: which motor current(s): both | l | r"),
+    known: Optional[str] = typer.Option(None, "--known", help="soil wong-reece: hold known parameters fixed, e.g. n=0.79,k_c=102,k_phi=5301 (soil-table units: n, k_c kN/m^(n+1) with k_phi kN/m^(n+2), k m, c1, c2; not c, phi)."),
+    pressure_sinkage: Optional[str] = typer.Option(None, "--pressure-sinkage", help="soil wong-reece: hold n, k_c, k_phi fixed at this soil-table entry (e.g. lete_sand); --known entries override it."),
 ) -> None:
     """Fit a model to logs: MCR curves (mcr), soil c and phi (soil), drawbar pull (drawbar)."""
     if model not in MODELS:
@@ -78,12 +84,16 @@ def fit_cmd(
         raise UsageError("--method must be linearized or wong-reece")
     if theta_m not in ("half", "c1c2"):
         raise UsageError("--theta-m must be half or c1c2")
+    known_values = _known_option(pressure_sinkage, known)
+    if known_values and not (model == "soil" and method == "wong-reece"):
+        raise UsageError("--known and --pressure-sinkage apply to --model soil --method wong-reece only")
     opts = FitOptions(model=model, json=json_out, plot_dir=plot, features_out=features,
                       method=method, theta_m=theta_m, c1=c1, c2=c2, shear_k=shear_k,
                       window=window, ridge=ridge, wheel_radius=wheel_radius,
                       wheel_width=wheel_width, torque_constant=torque_constant,
                       current_offset=current_offset, calibrate=calibrate,
-                      calibration=calibration, slip_min=slip_min, slip_max=slip_max, side=side)
+                      calibration=calibration, slip_min=slip_min, slip_max=slip_max, side=side,
+                      known=known_values)
     runs = load_runs(logs, profile, msg_dir)
     if model == "mcr":
         from .fit_mcr import run_fit_mcr
@@ -94,3 +104,25 @@ def fit_cmd(
     else:
         from .fit_terra import run_fit_drawbar
         run_fit_drawbar(runs, opts)
+
+
+def _known_option(pressure_sinkage: Optional[str], known: Optional[str]) -> dict[str, float]:
+    """--pressure-sinkage SOIL and --known NAME=VALUE,... as one mapping in soil-table units
+    (names and ranges are checked by terramechanics.estimate.known_parameters)."""
+    from ..terramechanics.estimate import KNOWN_UNITS
+    from ..terramechanics.soils import get_soil
+
+    out: dict[str, float] = {}
+    if pressure_sinkage is not None:
+        soil = get_soil(pressure_sinkage)
+        out.update(n=soil.n, k_c=soil.k_c / KNOWN_UNITS["k_c"][1], k_phi=soil.k_phi / KNOWN_UNITS["k_phi"][1])
+    for item in filter(None, (part.strip() for part in (known or "").split(","))):
+        name, _, value = item.partition("=")
+        try:
+            number = float(value)
+        except ValueError:
+            number = math.nan
+        if not math.isfinite(number):
+            raise UsageError(f"--known takes NAME=NUMBER items separated by commas, not {item!r}")
+        out[name.strip()] = number
+    return out

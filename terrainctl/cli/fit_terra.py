@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import ChannelMissingError, NotEnoughDataError, UsageError
 from ..log import Log
 from ..terramechanics import drawbar as dbm
-from ..terramechanics.estimate import estimate_wong_reece
+from ..terramechanics.estimate import estimate_wong_reece, known_parameters
 from ..terramechanics.linearized import estimate_linearized, running_estimate
 from ..terramechanics.samples import TestbedSamples, concat_samples, testbed_samples
 from .common import emit_json, info, stdout_console
@@ -66,14 +66,16 @@ def run_fit_soil(runs: list[Log], opts: FitOptions) -> None:
                     "note": ("the linearization biases c high (up to ~3x on exact data); use "
                              "--method wong-reece where c matters")})
     else:
+        fixed = known_parameters(opts.known, s.wheel) if opts.known else None
         wr = estimate_wong_reece(s.W, s.T, s.theta1, s.slip, s.wheel, s.dp if s.has_dp else None,
-                                 groups=s.run)
+                                 groups=s.run, fixed=fixed)
         d = wr.to_dict()
         out.update({"estimator": "wong-reece", "c_kpa": d["c_kpa"], "phi_deg": d["phi_deg"],
                     "ci": d["ci"], "n_samples": wr.n_samples,
                     "condition_number": wr.condition_number, "params": d["params"],
                     "correlations": d["correlations"], "outputs": d["outputs"], "rmse": d["rmse"],
                     "ci_method": d["ci_method"], "warnings": d["warnings"],
+                    "known": dict(opts.known),
                     "linearized": lin_d})
         if not s.has_dp:
             info("no drawbar_pull in the logs: fitted to W and T only (c1, c2 poorly identified)")

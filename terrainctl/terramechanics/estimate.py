@@ -9,6 +9,8 @@ when measured, DP match the measurements:
 p = (c, phi, k, n, K, c1, c2) with K = k_c/b + k_phi (one wheel width cannot separate k_c and
 k_phi). Each output is divided by its noise scale s (stage 1: 2 % of the output's RMS; stage 2:
 the stage-1 residual RMS of that output), so no output dominates by its units.
+Parameters known from other tests (``known_parameters``, `fit --known`) are held fixed; on
+stiff soil that pins phi (through k) but not c (docs/terramechanics.md, LETE sand).
 
 Confidence intervals: the Gauss–Newton covariance (J^T J)^-1 of the normalised problem times
 the residual variance, inflated by the AR(1) variance factor (1 + rho)/(1 - rho) with rho the
@@ -21,7 +23,7 @@ from __future__ import annotations
 
 import contextlib
 from dataclasses import dataclass, field
-from typing import Any, Optional, Sequence
+from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -44,6 +46,18 @@ FIT_BOUNDS = {
 }
 Z95 = 1.959963984540054
 STAGE_A_SAMPLES = 600
+
+# Parameters a user may know from other tests (a bevameter's plate-sinkage test gives n, k_c,
+# k_phi; a shear test gives k), in the units of the soil table of methods.md 2.4, with the factor
+# to SI. c and phi are what the fit is for, so they cannot be given.
+KNOWN_UNITS: dict[str, tuple[str, float]] = {
+    "n": ("-", 1.0),
+    "k_c": ("kN/m^(n+1)", 1e3),
+    "k_phi": ("kN/m^(n+2)", 1e3),
+    "k": ("m", 1.0),
+    "c1": ("-", 1.0),
+    "c2": ("-", 1.0),
+}
 
 
 @dataclass(frozen=True)
@@ -117,6 +131,30 @@ def _from_fit(name: str, u: Any) -> Any:
     return u
 
 
+def known_parameters(known: Mapping[str, float], wheel: Wheel) -> dict[str, float]:
+    """SI values to hold fixed in the fit from parameters known in the soil table's units.
+
+    k_c and k_phi come together: one wheel width only sees K = k_c/b + k_phi."""
+    bad = [p for p in known if p not in KNOWN_UNITS]
+    if bad:
+        raise UsageError(f"cannot take {', '.join(bad)} as known; choose from "
+                         + ", ".join(f"{p} ({u})" for p, (u, _) in KNOWN_UNITS.items()))
+    if ("k_c" in known) != ("k_phi" in known):
+        raise UsageError("k_c and k_phi must be given together (the fit uses K = k_c/b + k_phi)")
+    si = {p: float(v) * KNOWN_UNITS[p][1] for p, v in known.items()}
+    out = {p: v for p, v in si.items() if p not in ("k_c", "k_phi")}
+    if "k_c" in si:
+        out["K"] = si["k_c"] / wheel.width + si["k_phi"]
+    for p, v in out.items():
+        lo, hi = FIT_BOUNDS[p]
+        u = _to_fit(p, v) if v > 0 or p not in ("k", "K") else -np.inf
+        if not (np.isfinite(v) and lo <= u <= hi):
+            shown = f"K = k_c/b + k_phi = {v:.4g} N/m^(n+2)" if p == "K" else f"{p} = {v:g}"
+            raise UsageError(f"known {shown} is outside the fit's range "
+                             f"[{_report(p, _from_fit(p, lo))}, {_report(p, _from_fit(p, hi))}]")
+    return out
+
+
 def _lag1(x: np.ndarray, groups: np.ndarray) -> float:
     """Lag-1 autocorrelation pooled over contiguous groups (runs, outputs)."""
     num = den = 0.0
@@ -146,8 +184,9 @@ def estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: 
                         nodes: int = 8, max_nfev: int = 100) -> WongReeceEstimate:
     """Fit the Wong–Reece parameters to per-sample W, T (and DP) at measured theta1, slip.
 
-    ``fit`` names the free parameters (default: all seven of PARAMS); ``fixed`` gives SI values
-    for the others (defaults k = 0.025 m, c1 = 0.4, c2 = 0.15 when neither fitted nor given)."""
+    ``fit`` names the free parameters (default: those of PARAMS not in ``fixed``); ``fixed``
+    gives SI values for the others (defaults k = 0.025 m, c1 = 0.4, c2 = 0.15 when neither
+    fitted nor given). ``known_parameters`` turns user knowledge into ``fixed``."""
     with _single_thread_blas():
         return _estimate_wong_reece(W, T, theta1, slip, wheel, dp, fit=fit, fixed=fixed,
                                     start=start, groups=groups, nodes=nodes, max_nfev=max_nfev)
@@ -163,7 +202,7 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
     n_s = W.size
     if n_s < 10:
         raise NotEnoughDataError(f"Wong-Reece estimator needs >= 10 valid samples, got {n_s}")
-    free = tuple(fit) if fit is not None else PARAMS
+    free = tuple(fit) if fit is not None else tuple(p for p in PARAMS if p not in (fixed or {}))
     bad = [p for p in free if p not in PARAMS]
     if bad:
         raise UsageError(f"unknown Wong-Reece parameter(s) {', '.join(bad)}; known: {', '.join(PARAMS)}")
@@ -181,14 +220,16 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
     base["K"] = 1e6
     base.update(start or {})
     base.update(fixed or {})
-    if "K" not in (start or {}) and "K" not in (fixed or {}):
+    fit_k_start = "K" not in (start or {}) and "K" not in (fixed or {})
+    if fit_k_start:
         w0, _, _ = wheel_forces(th1, i, _soil(base), wheel, base["c1"], base["c2"], nodes=nodes)
         ratio = np.median(W / np.maximum(w0, 1e-9))
         base["K"] = float(np.clip(base["K"] * ratio, 1e4, 1e9))
-        if "n" in free:
-            # W ~ K theta1^(2n+1) roughly: the slope of ln W on ln theta1 starts n.
-            slope = np.polyfit(np.log(th1), np.log(W), 1)[0]
-            base["n"] = float(np.clip((slope - 1.0) / 2.0, 0.1, 1.9))
+    if "n" in free and "n" not in (start or {}):
+        # W ~ K theta1^(2n+1) roughly: the slope of ln W on ln theta1 starts n.
+        slope = np.polyfit(np.log(th1), np.log(W), 1)[0]
+        base["n"] = float(np.clip((slope - 1.0) / 2.0, 0.1, 1.9))
+        if fit_k_start:
             w0, _, _ = wheel_forces(th1, i, _soil(base), wheel, base["c1"], base["c2"], nodes=nodes)
             base["K"] = float(np.clip(base["K"] * np.median(W / np.maximum(w0, 1e-9)), 1e4, 1e9))
 

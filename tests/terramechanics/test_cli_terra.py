@@ -70,6 +70,26 @@ def test_fit_soil_from_motor_current_map(logs):
     assert json.loads(res.stdout)["torque_source"] == "motor_current"
 
 
+def test_fit_soil_known_pressure_sinkage_options(logs):
+    _, a, _ = logs
+    res = invoke("fit", a, "--model", "soil", "--pressure-sinkage", "sandy_loam", "--known", "k=0.025", "--json")
+    assert res.exit_code == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["known"] == {"n": 0.7, "k_c": 5.3, "k_phi": 1515.0, "k": 0.025}
+    params = out["params"]
+    assert params["n"] == {"value": 0.7, "unit": "-", "fitted": False, "stderr": None}
+    assert params["K"]["value"] == pytest.approx(5.3e3 / 0.1 + 1515.0e3, rel=1e-12)
+    assert not params["k"]["fitted"] and params["c1"]["fitted"]
+    assert set(out["correlations"]) == {"c", "phi", "c1", "c2"}
+    assert abs(out["c_kpa"] / 1.7 - 1) < 0.3 and abs(out["phi_deg"] - 29.0) < 2.5
+    for bad in (("--known", "n=0.7,k_c=5"), ("--known", "n=soft"), ("--known", "c=1.7"),
+                ("--pressure-sinkage", "moon_dust")):
+        res = invoke("fit", a, "--model", "soil", *bad)
+        assert res.exit_code == 2 and res.stderr.count("\n") == 1, (bad, res.stderr)
+    res = invoke("fit", a, "--model", "soil", "--method", "linearized", "--known", "k=0.02")
+    assert res.exit_code == 2
+
+
 def test_drawbar_calibrate_then_apply_and_tamper(logs, tmp_path):
     _, a, b = logs
     cal = tmp_path / "drawbar.json"

@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 from terrainctl.simulate.testbed import simulate_testbed
-from terrainctl.terramechanics.estimate import estimate_wong_reece
+from terrainctl.errors import UsageError
+from terrainctl.terramechanics.estimate import estimate_wong_reece, known_parameters
 from terrainctl.terramechanics.linearized import estimate_linearized
 from terrainctl.terramechanics.samples import testbed_samples
+from terrainctl.terramechanics.soils import Wheel
 
 
 def _fit(soil, seed, **kw):
@@ -76,3 +78,35 @@ def test_hidden_bulldozing_makes_the_fit_fail_visibly():
     assert e.rmse["T"] > 2.5 * truth["noise"]["sd"]["wheel_torque"]
     assert e.params["c"] < 0.3 * truth["soil"]["c"]
     assert any("bound" in w for w in e.warnings)
+
+
+def test_known_parameters_convert_table_units_to_the_fit():
+    wheel = Wheel(0.1, 0.1)
+    si = known_parameters({"n": 0.79, "k_c": 102.0, "k_phi": 5301.0, "k": 0.02}, wheel)
+    # K = k_c/b + k_phi with the table's kN converted once: 102e3/0.1 + 5301e3
+    assert si == pytest.approx({"n": 0.79, "K": 6.321e6, "k": 0.02}, rel=1e-12)
+    with pytest.raises(UsageError, match="together"):
+        known_parameters({"k_c": 102.0}, wheel)
+    with pytest.raises(UsageError, match="as known"):
+        known_parameters({"c": 1.3}, wheel)      # c is what the fit is for
+    with pytest.raises(UsageError, match="outside"):
+        known_parameters({"n": 3.0}, wheel)
+    with pytest.raises(UsageError, match="outside"):
+        known_parameters({"k": 0.0}, wheel)
+
+
+def test_known_pressure_sinkage_is_held_fixed_and_the_rest_fitted():
+    log, truth = simulate_testbed("lete_sand", seed=12)
+    s = testbed_samples(log)
+    soil = truth["soil"]
+    fixed = known_parameters({"n": soil["n"], "k_c": soil["k_c"] / 1e3, "k_phi": soil["k_phi"] / 1e3},
+                             s.wheel)
+    e = estimate_wong_reece(s.W, s.T, s.theta1, s.slip, s.wheel, s.dp, groups=s.run, fixed=fixed)
+    assert e.fitted == ("c", "phi", "k", "c1", "c2")
+    assert e.params["n"] == soil["n"] and e.params["K"] == fixed["K"]
+    assert set(e.correlation) == set(e.fitted)
+    assert e.to_dict()["params"]["K"]["fitted"] is False
+    # LETE sand with n, K known, 10 seeds: c sd 15 % of truth, phi sd 0.7 deg
+    # (docs/terramechanics.md); 3 sd bounds on one seed.
+    assert abs(e.c / soil["c"] - 1) < 0.45
+    assert abs(math.degrees(e.phi - soil["phi"])) < 2.1
