@@ -39,6 +39,13 @@ run effects.json effects --json
 BULL=sample_logs/testbed_bulldozing.csv
 run step1_diagnose.txt diagnose "$BULL" --model soil --plot "$OUT/step1"
 run step1_diagnose.json diagnose "$BULL" --model soil --json
+# every forward-selection step from the JSON (the human table shows each candidate's last one)
+"$PYTHON" -c 'import json, sys
+for k, step in enumerate(json.load(sys.stdin)["steps"]):
+    for c in step:
+        why = "ACCEPTED" if c["accepted"] else ("passes" if c["passes_gates"] else c["reason"].split("; ")[0])
+        print("step %d  %-19s gain %+5.1f %%  p_adj %-8.2g dBIC %7.1f  %s" % (k + 1, c["name"], 100 * c["heldout_gain"], c["p_adj"], c["delta_bic"], why))' \
+  < "$OUT/step1_diagnose.json" > "$OUT/steps.txt"
 run step2_with_bulldozing.txt diagnose "$BULL" --model soil --with bulldozing --plot "$OUT/step2"
 
 # 2. Nothing missing: dry sand, no hidden effect
