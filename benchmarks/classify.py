@@ -34,6 +34,8 @@ def main() -> None:
     configs = {
         "vibration": TrainOptions(method="vibration", segment_s=1.0),
         "svm": TrainOptions(method="svm", segment_s=1.0),
+        # Search over segment length, C and smoothing (leave-one-run-out on the 12 runs).
+        "svm --tune": TrainOptions(method="svm", tune=True),
         "tic": TrainOptions(method="tic", segment_m=1.0),
     }
     rng = np.random.default_rng(0)
@@ -52,14 +54,17 @@ def main() -> None:
             one_s = np.vstack([log["vertical_velocity"].v[:100], log["roll_rate"].v[:100]])
             call_1s = lambda: model.classify_window(one_s, 100.0, speed=0.3)  # noqa: E731
         else:
-            data = log["accel_z"].v[:100][None]
+            seg_s = float(model.features["segment_s"])
+            data = log["accel_z"].v[:int(round(seg_s * 100))][None]
             call = call_1s = lambda: model.classify_window(data, 100.0)  # noqa: E731
-            what = "one 1-s segment"
+            what = f"one {seg_s:g}-s segment"
+            if opts.tune:  # the tuned model only reads segments of its own length: both figures are one
+                what += f" (tuned: C {model.tunables['C']:g}, smooth {model.tunables['smooth']})"
         call()
         # Best of 7 batches: the machine is shared, the minimum is the code's own cost.
         per = min(timeit.repeat(call_1s, number=100, repeat=7)) / 100
         per_w = min(timeit.repeat(call, number=50, repeat=5)) / 50
-        print(f"{name:10s} train 1 h ({n_seg} segments): {t_train:6.2f} s  (goal 30 s, ratio {t_train / 30:.3f}); "
+        print(f"{name:11s} train 1 h ({n_seg} segments): {t_train:6.2f} s  (goal 30 s, ratio {t_train / 30:.3f}); "
               f"classify 1 s of data: {per * 1e3:.3f} ms (goal 1 ms, ratio {per / 1e-3:.2f}); "
               f"{what}: {per_w * 1e3:.3f} ms")
 

@@ -7,6 +7,11 @@ label the confidence given equal priors,
 i.e. the probability that the terrain really is L when L is returned, if every terrain were
 equally likely a priori. Weighted accuracy is Collins & Coyle's: accuracy divided by the share
 of test segments that carry a terrain signature (1 when every segment does).
+
+Accuracy over segments lets a terrain with many segments (or one long run) carry the score, so
+two guards are reported beside it: balanced accuracy (mean recall over the terrains present)
+and, when each segment's run is given, run-balanced accuracy (mean over runs of the share of the
+run's segments classified right).
 """
 
 from __future__ import annotations
@@ -30,9 +35,12 @@ class Evaluation:
     weighted_accuracy: float
     signature_share: float
     n: int
+    balanced_accuracy: float = float("nan")
+    run_balanced_accuracy: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"accuracy": self.accuracy, "unknown_rate": self.unknown_rate,
+        return {"accuracy": self.accuracy, "balanced_accuracy": self.balanced_accuracy,
+                "run_balanced_accuracy": self.run_balanced_accuracy, "unknown_rate": self.unknown_rate,
                 "weighted_accuracy": self.weighted_accuracy, "signature_share": self.signature_share,
                 "n_segments": self.n,
                 "confusion": {"labels": self.labels, "columns": self.columns, "matrix": self.matrix},
@@ -48,7 +56,7 @@ class Evaluation:
 
 
 def evaluate(actual: Sequence[str], predicted: Sequence[str], labels: Sequence[str] | None = None,
-             signature: Sequence[bool] | None = None) -> Evaluation:
+             signature: Sequence[bool] | None = None, runs: Sequence[str] | None = None) -> Evaluation:
     actual = [str(a) for a in actual]
     predicted = [str(p) for p in predicted]
     if len(actual) != len(predicted):
@@ -82,5 +90,14 @@ def evaluate(actual: Sequence[str], predicted: Sequence[str], labels: Sequence[s
             "confidence_equal_priors": float(rate[i, j] / col_rates) if col_rates > 0 else None,
         }
     share = float(np.mean(signature)) if signature is not None and len(signature) else 1.0
+    recalls = [v["recall"] for v in per.values() if v["recall"] is not None]
+    balanced = float(np.mean(recalls)) if recalls else float("nan")
+    run_bal = None
+    if runs is not None:
+        if len(runs) != len(actual):
+            raise ValueError("runs and actual differ in length")
+        hit = np.array([a == p for a, p in zip(actual, predicted)], dtype=np.float64)
+        run_arr = np.asarray([str(r) for r in runs], dtype=object)
+        run_bal = float(np.mean([hit[run_arr == r].mean() for r in dict.fromkeys(run_arr.tolist())])) if n else None
     return Evaluation(labs, cols, M.tolist(), acc, unk, per,
-                      acc / share if share > 0 else float("nan"), share, n)
+                      acc / share if share > 0 else float("nan"), share, n, balanced, run_bal)

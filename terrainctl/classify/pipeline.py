@@ -2,7 +2,8 @@
 evaluation. Methods:
 
 - ``vibration``: Brooks–Iagnemma pairwise-LDA voting on Welch log-PSD of fixed-duration segments.
-- ``svm``: scikit-learn RBF SVM on the same log-PSD features (the BorealTC baseline kind).
+- ``svm``: scikit-learn RBF SVM on the same log-PSD features (the BorealTC baseline kind);
+  ``tune`` picks segment length, C and the smoothing by leave-one-run-out on the training runs.
 - ``tic``: Terrain Input Classification: PNN on the spatial spectra of the left and right
   virtual inputs (Eq 17), classified per side.
 - ``mcr``: MCR curve, noise and slip features (terrainctl.mcr.features) in the paper's rule
@@ -335,8 +336,13 @@ def fit_model(feats: Sequence[SegmentFeatures], opts: TrainOptions, provenance: 
 
 def train(logs: Sequence[Log], opts: TrainOptions) -> tuple[TrainedModel, list[SegmentFeatures], dict]:
     t0 = time.perf_counter()
-    feats = features_for(logs, opts)
     search = None
+    if opts.tune and opts.method == "svm":
+        by_segment = svm_features_by_segment(logs, opts)
+        opts, search = tune_svm(by_segment, opts)
+        feats = by_segment[opts.segment_s]
+    else:
+        feats = features_for(logs, opts)
     if opts.tune and opts.method == "vibration":
         opts, search = tune_vibration(feats, opts)
         feats = features_for(logs, opts)
@@ -349,26 +355,114 @@ def train(logs: Sequence[Log], opts: TrainOptions) -> tuple[TrainedModel, list[S
 
 
 # ----------------------------------------------------------------------------- evaluation
-def leave_one_run_out(feats: Sequence[SegmentFeatures], opts: TrainOptions) -> tuple[Evaluation, list[str], list[str]]:
-    """Hold out each run in turn, train on the others, classify the held-out run."""
-    if len(feats) < 2:
-        raise NotEnoughDataError("leave-one-run-out needs at least two runs")
-    actual: list[str] = []
-    predicted: list[str] = []
-    labels = sorted({v for f in feats for v in f.y if v is not None})
+def _loro_folds(feats: Sequence[SegmentFeatures], opts: TrainOptions):
+    """(model trained without run i, run i) for every run that can be scored."""
     for i, held in enumerate(feats):
         rest = [f for j, f in enumerate(feats) if j != i]
         _, y = _stack(rest)
         if len(set(y.tolist())) < 2 or not held.labelled().any():
             continue
-        model = fit_model(rest, opts)
-        pred, _ = model.predict_features(held)
-        m = held.labelled()
-        actual += [held.y[k] for k in np.nonzero(m)[0]]
-        predicted += [pred[k] for k in np.nonzero(m)[0]]
-    if not actual:
+        yield fit_model(rest, opts), held
+
+
+def _score_held(model: TrainedModel, held: SegmentFeatures, out: tuple[list, list, list]) -> None:
+    pred, _ = model.predict_features(held)
+    for k in np.nonzero(held.labelled())[0]:
+        out[0].append(held.y[k])
+        out[1].append(pred[k])
+        out[2].append(held.run)
+
+
+def leave_one_run_out(feats: Sequence[SegmentFeatures], opts: TrainOptions) -> tuple[Evaluation, list[str], list[str]]:
+    """Hold out each run in turn, train on the others, classify the held-out run."""
+    if len(feats) < 2:
+        raise NotEnoughDataError("leave-one-run-out needs at least two runs")
+    out: tuple[list, list, list] = ([], [], [])
+    labels = sorted({v for f in feats for v in f.y if v is not None})
+    for model, held in _loro_folds(feats, opts):
+        _score_held(model, held, out)
+    if not out[0]:
         raise NotEnoughDataError("leave-one-run-out found no fold with two terrains to train on")
-    return evaluate(actual, predicted, labels), actual, predicted
+    return evaluate(out[0], out[1], labels, runs=out[2]), out[0], out[1]
+
+
+# ----------------------------------------------------------------------------- svm tuning
+# Fixed before looking at any score: C a decade either side of the default, segment lengths over
+# the 2-5 s range, and the smoothing from off to "a terrain lasts ~50 segments".
+SVM_GRID: dict[str, tuple] = {"segment_s": (2.0, 3.0, 5.0), "svm_c": (1.0, 10.0, 100.0),
+                              "smooth": (None, 0.8, 0.9, 0.95, 0.98)}
+
+
+def svm_features_by_segment(logs: Sequence[Log], opts: TrainOptions,
+                            grid: dict[str, tuple] | None = None) -> dict[float, list[SegmentFeatures]]:
+    """Features of every run at each candidate segment length (per run, so no run sees another)."""
+    grid = grid or SVM_GRID
+    out = {}
+    for seg in grid["segment_s"]:
+        try:
+            out[float(seg)] = features_for(logs, replace(opts, segment_s=float(seg)))
+        except NotEnoughDataError:
+            continue
+    if not out:
+        raise NotEnoughDataError("no run holds a full segment of any candidate length")
+    return out
+
+
+def tune_svm(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions,
+             grid: dict[str, tuple] | None = None) -> tuple[TrainOptions, dict]:
+    """Leave-one-run-out search, on the runs given only, over segment length, C and smoothing P;
+    objective: accuracy over the held-out segments (strictly better wins, so ties keep the
+    earlier, shorter-segment / smaller-C / weaker-smoothing candidate)."""
+    grid = grid or SVM_GRID
+    results = []
+    best = None
+    for seg, feats in by_segment.items():
+        labels = sorted({v for f in feats for v in f.y if v is not None})
+        for c in grid["svm_c"]:
+            o = replace(opts, segment_s=seg, svm_c=float(c), smooth=None, tune=False)
+            folds = list(_loro_folds(feats, o))
+            if not folds:
+                continue
+            for p_stay in grid["smooth"]:
+                out: tuple[list, list, list] = ([], [], [])
+                for model, held in folds:
+                    model.tunables["smooth"] = p_stay
+                    _score_held(model, held, out)
+                ev = evaluate(out[0], out[1], labels, runs=out[2])
+                results.append({"segment_s": seg, "C": float(c), "smooth": p_stay, "accuracy": ev.accuracy,
+                                "balanced_accuracy": ev.balanced_accuracy})
+                if best is None or ev.accuracy > best[0] + 1e-12:
+                    best = (ev.accuracy, replace(o, smooth=p_stay), results[-1])
+    if best is None:
+        raise NotEnoughDataError("tuning needs at least three runs with two terrains")
+    return best[1], {"objective": "accuracy over held-out segments, leave-one-run-out on the training runs",
+                     "best": best[2], "n_candidates": len(results)}
+
+
+def nested_leave_one_run_out(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions,
+                             grid: dict[str, tuple] | None = None) -> tuple[Evaluation, list[dict]]:
+    """Honest score of ``svm --tune``: each outer held-out run is classified by a model whose
+    segment length, C and smoothing were chosen by leave-one-run-out on the other runs only.
+    Returns the evaluation and the choice made in each outer fold."""
+    runs = list(dict.fromkeys(f.run for feats in by_segment.values() for f in feats))
+    labels = sorted({v for feats in by_segment.values() for f in feats for v in f.y if v is not None})
+    out: tuple[list, list, list] = ([], [], [])
+    choices = []
+    for run in runs:
+        inner = {s: [f for f in feats if f.run != run] for s, feats in by_segment.items()}
+        try:
+            tuned, search = tune_svm(inner, opts, grid)
+        except NotEnoughDataError:
+            continue
+        held = [f for f in by_segment[tuned.segment_s] if f.run == run]
+        if not held or not held[0].labelled().any():
+            continue
+        model = fit_model(inner[tuned.segment_s], tuned)
+        _score_held(model, held[0], out)
+        choices.append({"run": run, **{k: search["best"][k] for k in ("segment_s", "C", "smooth")}})
+    if not out[0]:
+        raise NotEnoughDataError("nested leave-one-run-out found no fold with two terrains to train on")
+    return evaluate(out[0], out[1], labels, runs=out[2]), choices
 
 
 def tune_score(ev: Evaluation, min_confidence: float) -> tuple[float, float]:

@@ -8,7 +8,8 @@ from typing import Optional
 import typer
 
 from ..classify.modelfile import load_model_doc, save_model_doc
-from ..classify.pipeline import METHODS, TrainedModel, TrainOptions, leave_one_run_out, summary, train
+from ..classify.pipeline import (METHODS, TrainedModel, TrainOptions, leave_one_run_out, nested_leave_one_run_out,
+                                  summary, svm_features_by_segment, train)
 from ..classify.evaluate import evaluate
 from ..errors import UsageError
 from ..io import load_runs
@@ -50,7 +51,7 @@ def train_cmd(
     output: Path = typer.Option(..., "--output", "-o", help="Model file to write (JSON)."),
     label_from: str = typer.Option("terrain", "--label-from", help=LABEL_HELP),
     cv: bool = typer.Option(False, "--cv", help="Also run leave-one-run-out evaluation."),
-    tune: bool = typer.Option(False, "--tune", help="vibration: choose band, spacing, p and threshold by leave-one-run-out search."),
+    tune: bool = typer.Option(False, "--tune", help="vibration: choose band, spacing, p and threshold; svm: segment length, C and smoothing; by leave-one-run-out search on the training runs."),
     segment: float = typer.Option(1.0, "--segment", help="vibration/svm: segment duration, s."),
     channels: str = typer.Option("accel_z", "--channels", help="vibration/svm: comma-separated channels whose log-PSDs are stacked."),
     stats_channels: str = typer.Option("", "--stats-channels", help="vibration/svm: comma-separated channels added as per-segment mean and std (e.g. motor_current_l,motor_current_r)."),
@@ -75,9 +76,9 @@ def train_cmd(
     if mcr_classifier not in ("logistic", "rules"):
         raise UsageError("--mcr-classifier must be logistic or rules")
     _check_smooth(smooth)
-    if tune and method != "vibration":
-        raise UsageError("--tune searches the vibration method's band, spacing, p and threshold; "
-                         "tic picks its kernel width itself, svm and mcr have no search")
+    if tune and method not in ("vibration", "svm"):
+        raise UsageError("--tune searches the vibration method's band, spacing, p and threshold or the svm's "
+                         "segment, C and smoothing; tic picks its kernel width itself, mcr has no search")
     opts = TrainOptions(method=method, label_from=_label_source(label_from), segment_s=segment,
                         channels=tuple(c.strip() for c in channels.split(",") if c.strip()),
                         stats_channels=tuple(c.strip() for c in stats_channels.split(",") if c.strip()),
@@ -91,7 +92,13 @@ def train_cmd(
            "n_runs": len(feats), "n_segments": model.provenance["n_segments"],
            "tunables": model.tunables, "train_seconds": model.provenance.get("train_seconds")}
     out.update(extra)
-    if cv:
+    if cv and tune and method == "svm":
+        # Nested: every held-out run is scored by a model tuned without it, so the figure is honest.
+        ev, choices = nested_leave_one_run_out(svm_features_by_segment(runs, opts), opts)
+        out.update(ev.to_dict())
+        out["evaluation"] = "nested leave-one-run-out"
+        out["fold_choices"] = choices
+    elif cv:
         from dataclasses import replace
         tuned = replace(opts, tune=False, **_tuned_fields(model))
         ev, _, _ = leave_one_run_out(feats, tuned)
@@ -104,13 +111,16 @@ def train_cmd(
          f"{out['n_segments']} segments from {len(feats)} runs")
     if cv:
         typer.echo(ev.table())
-        typer.echo(f"accuracy {ev.accuracy:.3f}  unknown {ev.unknown_rate:.3f}  (leave-one-run-out)")
+        typer.echo(f"accuracy {ev.accuracy:.3f}  balanced {ev.balanced_accuracy:.3f}  run-balanced "
+                   f"{ev.run_balanced_accuracy:.3f}  unknown {ev.unknown_rate:.3f}  ({out['evaluation']})")
 
 
 def _tuned_fields(model: TrainedModel) -> dict:
     t = model.tunables
     if model.method == "vibration":
         return {"band_hz": tuple(t["band_hz"]), "spacing_hz": t["spacing_hz"], "p": t["p"], "threshold": t["threshold"]}
+    if model.method == "svm":
+        return {"svm_c": t["C"], "smooth": t["smooth"], "segment_s": float(model.features["segment_s"])}
     return {}
 
 
@@ -138,7 +148,7 @@ def classify_cmd(
     if src:
         scored = [s for s in segments if s["truth"] is not None]
         ev = evaluate([s["truth"] for s in scored], [s["label"] for s in scored],
-                      sorted(set(model.labels) | {s["truth"] for s in scored}))
+                      sorted(set(model.labels) | {s["truth"] for s in scored}), runs=[s["run"] for s in scored])
         out["evaluation"] = ev.to_dict()
     if json_out:
         emit_json(out)

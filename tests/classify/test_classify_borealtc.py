@@ -10,13 +10,16 @@ from dataclasses import replace
 
 import pytest
 
-from terrainctl.classify.pipeline import TrainOptions, features_for, leave_one_run_out
+from terrainctl.classify.pipeline import (TrainOptions, features_for, leave_one_run_out, nested_leave_one_run_out,
+                                          svm_features_by_segment)
 from terrainctl.io import load_runs
 
 pytestmark = pytest.mark.slow
 
 IMU6 = ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")
 PRO = ("motor_current_l", "motor_current_r", "wheel_speed_l", "wheel_speed_r")
+# Measured 0.898 accuracy, 0.826 balanced, 0.913 run-balanced (docs/classify.md).
+NESTED_FLOORS = (0.87, 0.79, 0.88)
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +31,7 @@ def runs(borealtc_dir):
 @pytest.mark.parametrize("name,opts,floor,floor_smoothed", [
     ("svm baseline", TrainOptions(method="svm", segment_s=5.0, channels=IMU6, spacing_hz=2.0), 0.72, 0.78),
     ("svm + stats", TrainOptions(method="svm", segment_s=5.0, channels=IMU6, spacing_hz=2.0, stats_channels=PRO), 0.78, 0.83),
+    ("svm + stats, 2 s", TrainOptions(method="svm", segment_s=2.0, channels=IMU6, spacing_hz=2.0, stats_channels=PRO), 0.76, 0.86),
     ("vibration", TrainOptions(method="vibration", segment_s=5.0, channels=IMU6, spacing_hz=2.0), 0.45, 0.58),
     ("tic", TrainOptions(method="tic", segment_m=1.0), 0.40, 0.45),
 ])
@@ -54,3 +58,21 @@ def test_borealtc_mcr_windows(runs):
     ev, _, _ = leave_one_run_out(feats, opts)
     print(f"\nmcr: {ev.n} windows with turning, LORO accuracy {ev.accuracy:.3f}")
     assert ev.n >= 5 and ev.accuracy >= 0.5
+
+
+def test_borealtc_nested_smoothing_choice(runs):
+    """Nested leave-one-run-out with the smoothing chosen on the training runs only (2-s svm +
+    stats segments, C 10). The full `--tune` grid (segment, C, P) is measured by
+    benchmarks/classify_borealtc.py (about 18 minutes here); this one reruns the honest protocol
+    with one ninth of the fits."""
+    warnings.simplefilter("ignore")
+    grid = {"segment_s": (2.0,), "svm_c": (10.0,), "smooth": (None, 0.8, 0.9, 0.95, 0.98)}
+    opts = TrainOptions(method="svm", channels=IMU6, spacing_hz=2.0, stats_channels=PRO, label_from="dirname")
+    ev, choices = nested_leave_one_run_out(svm_features_by_segment(runs, opts, grid), opts, grid)
+    print(f"\nnested svm + stats 2 s: accuracy {ev.accuracy:.3f}, balanced {ev.balanced_accuracy:.3f}, "
+          f"run-balanced {ev.run_balanced_accuracy:.3f}; choices {[c['smooth'] for c in choices]}")
+    print(ev.table())
+    assert len(choices) == 35
+    assert ev.accuracy >= NESTED_FLOORS[0]
+    assert ev.balanced_accuracy >= NESTED_FLOORS[1]
+    assert ev.run_balanced_accuracy >= NESTED_FLOORS[2]

@@ -36,6 +36,8 @@ def test_table3_confidences_reproduce_the_chapter():
     assert conf["mars1"] == pytest.approx(0.797, abs=0.001)    # "~80 %"
     assert conf["sand"] == pytest.approx(0.979, abs=0.001)     # ">97 %"
     assert ev.unknown_rate == pytest.approx(155 / 865)
+    # unknowns count as misses in the recall, so balanced accuracy is the mean of the diagonal rates
+    assert ev.balanced_accuracy == pytest.approx((302 / 312 + 208 / 277 + 139 / 276) / 3)
 
 
 # --------------------------------------------------------------------- voting rules
