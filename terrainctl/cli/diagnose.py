@@ -47,6 +47,10 @@ def _print_human(d: dict) -> None:
                 out.append(f"  {s['name']:<28} {s['before']:.4g} [{s['before_ci'][0]:.3g}, {s['before_ci'][1]:.3g}]"
                            f" -> {s['after']:.4g} [{s['after_ci'][0]:.3g}, {s['after_ci'][1]:.3g}]")
     title = "re-screen of the rest of the registry" if d["with"] else "candidate effects"
+    accepted = [c["name"] for c in d["candidates"] if c["accepted"]]
+    if len(d["steps"]) > 1 and accepted:
+        # Rows of rejected effects come from the last screening, after the accepted ones were added.
+        title += f" (others as re-screened with {' + '.join(accepted)})"
     out.append(f"{title} (accept: p_adj < 0.05, held-out gain > 2.5 % and better in most folds where it acts, dBIC < -10):")
     out.append(f"  {'effect':<20} {'held-out gain':>13} {'RMSE':>8} {'p_adj':>9} {'dBIC':>9} {'folds':>6}  verdict"
                "   (folds: better / where the term acts)")
@@ -56,6 +60,12 @@ def _print_human(d: dict) -> None:
         folds = f"{c['folds_improved_active']}/{c['folds_active']}" if c["test"] != "not-testable" else "-"
         out.append(f"  {c['name']:<20} {_pct(c['heldout_gain']):>13} {_pct(c['heldout_rmse_change']):>8} "
                    f"{_num(c['p_adj'], '.2g'):>9} {_num(c['delta_bic'], '.1f'):>9} {folds:>6}  {why}")
+    if len(d["steps"]) > 1:
+        dropped = [c for c in d["steps"][0] if c["passes_gates"] and c["name"] not in accepted]
+        if dropped:
+            out.append("  first screening also passed by "
+                       + ", ".join(f"{c['name']} ({_pct(c['heldout_gain'])})" for c in dropped)
+                       + f", rejected on the re-screen with {' + '.join(accepted)} (it stood in for it)")
     rs = d["residual_structure"]
     out.append(f"black-box residual check (grouped CV): r2_cv {_num(rs['r2_cv'], '.2f')}"
                + (f", depends on {', '.join(rs['variables'])}" if rs["variables"] else ""))

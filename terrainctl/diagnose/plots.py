@@ -142,7 +142,8 @@ def write_plots(res: Any, out_dir: str | Path) -> list[Path]:
         ax.axvline(100 * MIN_GAIN, color="k", lw=0.6, ls="--")
         ax.set_xlabel(f"held-out MSE gain by run [%] (dashed: {100 * MIN_GAIN:.1f} % gate)", fontsize=8)
         ax.tick_params(labelsize=7)
-        ax.set_title(res.message[:80], fontsize=7)
+        import textwrap
+        ax.set_title("\n".join(textwrap.wrap(res.message.split(";")[0], 60)), fontsize=7)
         fig.tight_layout()
         paths.append(_save(fig, out / "candidates.png"))
     return paths

@@ -184,6 +184,10 @@ def residual_structure(adapter: ModelAdapter, ds: Dataset, e: np.ndarray,
     # Group folds: whole runs (or blocks) held out together.
     fold_of = {g: i % n_splits for i, g in enumerate(uniq)}
     split = np.array([fold_of.get(g, -1) for g in groups])
+    # scikit-learn's OpenMP runtime must be loaded before the limit is entered: threadpoolctl
+    # only caps libraries already loaded, and unlimited OpenMP threads spin against other load
+    # (74 s instead of 0.1 s for one boosting fit at load 5).
+    import sklearn.ensemble  # noqa: F401
     from threadpoolctl import threadpool_limits
     with threadpool_limits(limits=1):
         return _grouped_boosting(X, e, feats, split, n_splits, seed)
