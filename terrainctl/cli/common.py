@@ -88,7 +88,20 @@ def progress_enabled(json_mode: bool) -> bool:
 
 def stdout_console():
     from rich.console import Console
-    return Console(file=sys.stdout, highlight=False, soft_wrap=True)
+    # Piped or redirected output has no terminal width; rich would assume 80 columns and cut
+    # channel names and paths with an ellipsis. Files and pipes get a wide page (COLUMNS wins).
+    width = None if sys.stdout.isatty() or "COLUMNS" in os.environ else 200
+    return Console(file=sys.stdout, highlight=False, soft_wrap=True, width=width)
+
+
+def make_table(*headers: str, title: str | None = None):
+    """A rich table whose cells wrap instead of being cut short: a truncated channel name or
+    path is worse than a taller table."""
+    from rich.table import Table
+    t = Table(*headers, title=title)
+    for col in t.columns:
+        col.overflow = "fold"
+    return t
 
 
 def stderr_console():

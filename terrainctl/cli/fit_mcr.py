@@ -58,7 +58,8 @@ def _print_human(res: McrResult) -> None:
     for name, f in (("left", res.fits_left), ("right", res.fits_right)):
         if f is not None and f.exponential is not None:
             con.print(f"  {name:5s} turns: Imax = {_fmt(f.exponential.i_max)} A, "
-                      f"K = {_fmt(f.exponential.k)} rad/s, n = {f.n}")
+                      f"K = {_fmt(f.exponential.k)} rad/s, n = {f.n}"
+                      + ("" if f.exponential.identifiable else "  [not identified]"))
     con.print(f"  noise delta = std(I_cubic - I) = {_fmt(res.noise_std, 4)} A")
     sf = res.slip_features
     if res.slip:

@@ -11,7 +11,8 @@ from ..io import load_log
 from ..io.profiles import builtin_profiles
 from ..io.summary import summarize
 from .app import app
-from .common import JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_errors, stdout_console
+from .common import (JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_errors, make_table,
+                     stdout_console)
 
 
 @app.command("info")
@@ -28,17 +29,16 @@ def info_cmd(
     if json_out:
         emit_json(s)
         return
-    from rich.table import Table
     con = stdout_console()
     con.print(f"[bold]{', '.join(s['paths'])}[/bold]")
     con.print(f"format {s['format']}  duration {s['duration_s']:.3f} s  time base {s['time_base']}"
               f"  profile {s['profile']}")
     if s["topics"]:
-        tt = Table("topic", "type", "count", "rate Hz", title="topics")
+        tt = make_table("topic", "type", "count", "rate Hz", title="topics")
         for t in s["topics"]:
             tt.add_row(t["topic"], t["type"], str(t["count"]), _fmt(t["rate_hz"]))
         con.print(tt)
-    ct = Table("channel", "unit", "n", "rate Hz", "start s", "end s", "NaN", "source", title="channels")
+    ct = make_table("channel", "unit", "n", "rate Hz", "start s", "end s", "NaN", "source", title="channels")
     for name, c in s["channels"].items():
         ct.add_row(name, c["unit"], str(c["n"]), _fmt(c["rate_hz"]), _fmt(c["start_s"]),
                    _fmt(c["end_s"]), str(c["nan"]), c["source"])
@@ -61,8 +61,7 @@ def profiles_cmd(json_out: bool = JSON_OPT) -> None:
                     "maps": [{"source": m.source or f"{m.type}:{m.field}", "channel": m.channel,
                               "unit": m.unit} for m in p.maps]} for p in profs])
         return
-    from rich.table import Table
-    t = Table("name", "kind", "mappings", "description")
+    t = make_table("name", "kind", "mappings", "description")
     for p in profs:
         t.add_row(p.name, p.kind or "any", str(len(p.maps)), p.description)
     stdout_console().print(t)
