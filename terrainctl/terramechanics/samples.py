@@ -92,8 +92,10 @@ def testbed_samples(log: Log, wheel_radius: Optional[float] = None,
                     min_samples: int = 1) -> TestbedSamples:
     """Samples on the stamps of ``normal_load``; dropped: non-finite, slip outside
     [slip_min, slip_max], sinkage <= 0 (or >= r), W <= 0, T <= 0 (a driven wheel)."""
-    wheel = wheel_geometry(log, wheel_radius, wheel_width)
+    # Channels first: on a log that is not a testbed log, "channel missing" is the real problem,
+    # and asking for wheel geometry would send the user the wrong way.
     log.require(*REQUIRED)
+    wheel = wheel_geometry(log, wheel_radius, wheel_width)
     if torque_constant is not None:
         log.require("motor_current")
         torque_name = "motor_current"

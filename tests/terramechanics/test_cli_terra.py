@@ -121,6 +121,11 @@ def test_missing_channel_and_geometry_errors(tmp_path):
     res = invoke("fit", p, "--model", "soil", "--wheel-radius", 0.1, "--wheel-width", 0.1)
     assert res.exit_code == 4
     res = invoke("fit", p, "--model", "soil")
-    assert res.exit_code == 2           # no geometry anywhere
+    assert res.exit_code == 4           # missing channels are named before geometry is asked for
+    full = tmp_path / "full.csv"
+    full.write_text("t,normal_load,sinkage,wheel_omega,carriage_speed,wheel_torque\n"
+                    "0,10,0.01,1,0.08,0.5\n0.1,10,0.01,1,0.08,0.5\n")
+    res = invoke("fit", full, "--model", "soil")
+    assert res.exit_code == 2 and "wheel geometry" in res.stderr   # no geometry anywhere
     res = invoke("simulate", "testbed", "--rate", 100, "-o", tmp_path / "x.csv")
     assert res.exit_code == 2
