@@ -68,7 +68,7 @@ def plot_segments(result: McrResult, out_dir: Path, max_runs: int = 6,
         ax.legend(loc="upper right", fontsize=8)
         fig.tight_layout()
         # File named after the log's own name (not its full path); runs sharing a name get a suffix.
-        stem = _safe(Path(r.run).name)
+        stem = _safe(Path(r.run).name if Path(r.run).is_absolute() else r.run)
         target = out_dir / f"mcr_segments_{stem}.png"
         if target in paths:
             target = out_dir / f"mcr_segments_{stem}_{len(paths)}.png"
@@ -89,7 +89,11 @@ def plot_curves(result: McrResult, out_dir: Path) -> Path:
         ax.plot(np.degrees(w[::step]), i[::step], ".", ms=2, color=col, alpha=0.35)
         cf = fit_curves(g["omega"].to_numpy(), i)
         ww = np.linspace(0, float(np.max(w)), 200)
-        if cf.exponential is not None:
+        # An unidentified exponential (K at its limit) is a step at |w| = 0 that would set the
+        # axis range and look like a result: leave it out and say so.
+        if cf.exponential is not None and not cf.exponential.identifiable:
+            ax.plot([], [], color=col, lw=2, ls=":", label=f"{terr}: exponential not identified (cubic only)")
+        elif cf.exponential is not None:
             e = cf.exponential
             ax.plot(np.degrees(ww), mcr_exponential(ww, e.i_max, e.k, e.i0), color=col, lw=2,
                     label=f"{terr}: I0={e.i0:.2f} A, Imax={e.i_max:.2f}±{e.stderr.get('i_max', np.nan):.2f} A, "

@@ -43,6 +43,15 @@ def _pm(value: Any, err: Any, spec: str = ".3g") -> str:
     return _f(value, spec) + ("" if e == "-" else f" ± {e}")
 
 
+def _exp_value(e: dict | None, key: str, with_err: bool) -> str:
+    """An exponential-fit number for a table; '(not identified)' when the rates never saturate,
+    so a K of 1e-4 rad/s is not read as a measurement."""
+    if not e:
+        return "-"
+    text = _pm(e[key], e["stderr"].get(key)) if with_err else _f(e[key])
+    return text if e.get("identifiable", True) else f"{text} (not identified)"
+
+
 def _slip_text(sf: dict) -> str:
     if not sf:
         return "-"
@@ -69,8 +78,7 @@ def build(runs: list[Log], opts: Any) -> Section:
             continue
         e, c = fits.get("exponential"), fits.get("cubic")
         rows.append([label, fits.get("n", "-"),
-                     _pm(e["i_max"], e["stderr"].get("i_max")) if e else "-",
-                     _pm(e["k"], e["stderr"].get("k")) if e else "-",
+                     _exp_value(e, "i_max", True), _exp_value(e, "k", True),
                      _f(e["i0"]) if e else "-", _f(e["rmse"]) if e else "-",
                      _f(e["fit_percent"], ".1f") if e else "-",
                      ", ".join(_f(x) for x in c["coef"]) if c else "-",
@@ -83,7 +91,7 @@ def build(runs: list[Log], opts: Any) -> Section:
         e = (g["fits"] or {}).get("exponential")
         sf = g.get("slip_features") or {}
         trows.append([g["terrain"], len(g["runs"]), g["segments"],
-                      _f(e["i_max"]) if e else "-", _f(e["k"]) if e else "-",
+                      _exp_value(e, "i_max", False), _exp_value(e, "k", False),
                       _f(e["fit_percent"], ".1f") if e else "-", _f(g["noise_std"]),
                       _slip_text(sf)])
     if trows:
@@ -95,8 +103,8 @@ def build(runs: list[Log], opts: Any) -> Section:
         srows = []
         for g in d["by_speed"]:
             e = (g["fits"] or {}).get("exponential")
-            srows.append([_f(g["speed"]), g["segments"], _f(e["i_max"]) if e else "-",
-                          _f(e["k"]) if e else "-", _f(g["noise_std"])])
+            srows.append([_f(g["speed"]), g["segments"], _exp_value(e, "i_max", False),
+                          _exp_value(e, "k", False), _f(g["noise_std"])])
         sec.tables.append(Table(["speed (m/s)", "segments", "I_max (A)", "K (rad/s)",
                                  "noise delta (A)"], srows,
                                 caption="Per linear-speed group (lower speed needs more torque "
@@ -129,7 +137,11 @@ def _curves_figure(res, d: dict):
         w, i = thin(np.abs(sm["omega"].to_numpy()[sel]), sm["current"].to_numpy()[sel], max_points=1500)
         ax.scatter(w, i, s=3, alpha=0.25, color=col)
         e, c = (g["fits"] or {}).get("exponential"), (g["fits"] or {}).get("cubic")
-        if e:
+        if e and not e.get("identifiable", True):
+            # a step at |w| = 0 that would set the axis range: left out, and the legend says so
+            ax.plot([], [], color=col, lw=1.8, ls=":",
+                    label=f"{g['terrain']}: exponential not identified")
+        elif e:
             ax.plot(grid, mcr_exponential(grid, e["i_max"], e["k"], e["i0"]), color=col, lw=1.8,
                     label=f"{g['terrain']}: exponential")
         if c:
@@ -142,7 +154,8 @@ def _curves_figure(res, d: dict):
     return render(fig, "mcr_curves",
                   "MCR curves: average motor current against rate of turn in the increasing-rate "
                   f"segments, per terrain ({', '.join(terrains)}); points are samples, solid lines "
-                  "the exponential fit, dashed lines the cubic fit (after Ojeda et al., Figs 13-14).")
+                  "the exponential fit (left out where the data do not identify it), dashed lines the cubic "
+                  "fit (after Ojeda et al., Figs 13-14).")
 
 
 def _noise_figure(d: dict):
