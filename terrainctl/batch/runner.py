@@ -37,11 +37,8 @@ def _crashed(job: Job, exc: BaseException) -> dict[str, Any]:
 def _pool_worker_init() -> None:
     """One BLAS/OpenMP thread per worker process: N workers on N cores, not N x N threads
     fighting over them."""
-    try:
-        from threadpoolctl import threadpool_limits
-        threadpool_limits(1)
-    except ImportError:  # pragma: no cover - installed with scikit-learn
-        pass
+    from ..threads import single_thread
+    single_thread(user_api=None)   # applied on creation, for the worker's lifetime
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = "1"
     warm_up()

@@ -334,11 +334,15 @@ def fit_model(feats: Sequence[SegmentFeatures], opts: TrainOptions, provenance: 
     return TrainedModel(opts.method, est, fdef, tun, provenance or {})
 
 
-def train(logs: Sequence[Log], opts: TrainOptions) -> tuple[TrainedModel, list[SegmentFeatures], dict]:
+def train(logs: Sequence[Log], opts: TrainOptions,
+          svm_by_segment: dict[float, list[SegmentFeatures]] | None = None
+          ) -> tuple[TrainedModel, list[SegmentFeatures], dict]:
+    """``svm_by_segment``: svm_features_by_segment(logs, opts) when the caller already has it
+    (the nested evaluation of `train --tune --cv` reuses the same features)."""
     t0 = time.perf_counter()
     search = None
     if opts.tune and opts.method == "svm":
-        by_segment = svm_features_by_segment(logs, opts)
+        by_segment = svm_by_segment if svm_by_segment is not None else svm_features_by_segment(logs, opts)
         opts, search = tune_svm(by_segment, opts)
         feats = by_segment[opts.segment_s]
     else:

@@ -86,15 +86,17 @@ def train_cmd(
                         tune=tune, svm_c=svm_c, sigma=sigma, vehicle_model=vehicle_model,
                         segment_m=segment_m, mcr_window_s=window, mcr_classifier=mcr_classifier, smooth=smooth)
     runs = load_runs(logs, profile)
-    model, feats, extra = train(runs, opts)
+    nested = cv and tune and method == "svm"
+    by_segment = svm_features_by_segment(runs, opts) if nested else None
+    model, feats, extra = train(runs, opts, svm_by_segment=by_segment)
     save_model_doc(output, model.to_doc())
     out = {"method": method, "model": str(output), "labels": model.labels,
            "n_runs": len(feats), "n_segments": model.provenance["n_segments"],
            "tunables": model.tunables, "train_seconds": model.provenance.get("train_seconds")}
     out.update(extra)
-    if cv and tune and method == "svm":
+    if nested:
         # Nested: every held-out run is scored by a model tuned without it, so the figure is honest.
-        ev, choices = nested_leave_one_run_out(svm_features_by_segment(runs, opts), opts)
+        ev, choices = nested_leave_one_run_out(by_segment, opts)
         out.update(ev.to_dict())
         out["evaluation"] = "nested leave-one-run-out"
         out["fold_choices"] = choices

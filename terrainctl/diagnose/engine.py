@@ -15,6 +15,7 @@ from typing import Sequence
 import numpy as np
 from scipy.optimize import lsq_linear
 
+from ..threads import single_thread
 from .effects import Effect
 from .model import Composite, Dataset, FitResult, ModelAdapter, fit, jacobian_fd, stack_targets
 from .stats import andrews_bandwidth, hac_meat, holm, run_slices, score_test
@@ -337,7 +338,7 @@ def bootstrap_maxt(ds: Dataset, state: State, scr: Screen, B: int, seed: int = 0
     cands = [c for c in scr.candidates if c.name in scr.G]
     if not cands or B <= 0:
         return
-    with one_blas_thread():
+    with single_thread():
         _bootstrap_maxt(ds, state, scr, cands, B, seed, block_s)
 
 
@@ -385,19 +386,12 @@ class Selection:
     final: State                    # the model after forced + selected effects
 
 
-def one_blas_thread():
-    """The fits' dense algebra (an SVD of the n x p Jacobian per iteration, QRs per fold) is
-    small per call: spread over OpenBLAS threads, the soil screen of benchmarks/diagnose.py took
-    10.9 s CPU and 48 s wall instead of 4.2 s and 21 s with one thread (2 cores shared with
-    other jobs)."""
-    from threadpoolctl import threadpool_limits
-    return threadpool_limits(limits=1, user_api="blas")
-
-
 def forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequence[Effect],
                    forced: Sequence[Effect] = (), max_steps: int = 3,
                    exact_cv: bool = False) -> Selection:
-    with one_blas_thread():
+    # One BLAS thread: the soil screen of benchmarks/diagnose.py took 10.9 s CPU and 48 s wall
+    # instead of 4.2 s and 21 s (2 cores shared with other jobs).
+    with single_thread():
         return _forward_select(adapter, ds, registry_effects, forced, max_steps, exact_cv)
 
 

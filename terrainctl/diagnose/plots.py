@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -142,7 +143,6 @@ def write_plots(res: Any, out_dir: str | Path) -> list[Path]:
         ax.axvline(100 * MIN_GAIN, color="k", lw=0.6, ls="--")
         ax.set_xlabel(f"held-out MSE gain by run [%] (dashed: {100 * MIN_GAIN:.1f} % gate)", fontsize=8)
         ax.tick_params(labelsize=7)
-        import textwrap
         ax.set_title("\n".join(textwrap.wrap(res.message.split(";")[0], 60)), fontsize=7)
         fig.tight_layout()
         paths.append(_save(fig, out / "candidates.png"))

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from ..threads import single_thread
 from .model import Dataset, ModelAdapter
 from .stats import Bin, CrossCorr, binned_residuals, cross_correlation, run_slices
 
@@ -188,8 +189,7 @@ def residual_structure(adapter: ModelAdapter, ds: Dataset, e: np.ndarray,
     # only caps libraries already loaded, and unlimited OpenMP threads spin against other load
     # (74 s instead of 0.1 s for one boosting fit at load 5).
     import sklearn.ensemble  # noqa: F401
-    from threadpoolctl import threadpool_limits
-    with threadpool_limits(limits=1):
+    with single_thread(user_api=None):
         return _grouped_boosting(X, e, feats, split, n_splits, seed)
 
 

@@ -21,7 +21,6 @@ fitted in transformed coordinates and their intervals mapped back.
 
 from __future__ import annotations
 
-import contextlib
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional, Sequence
 
@@ -29,6 +28,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..errors import NotEnoughDataError, UsageError
+from ..threads import single_thread
 from .linearized import estimate_linearized
 from .soils import Wheel
 from .wong_reece import wheel_forces
@@ -167,16 +167,6 @@ def _lag1(x: np.ndarray, groups: np.ndarray) -> float:
     return num / den if den > 0 else 0.0
 
 
-def _single_thread_blas():
-    """Small dense problems (a 7000 x 7 SVD per iteration) run 10-60x slower when OpenBLAS
-    spreads them over threads on a busy machine; one thread is always fastest here."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
-
-
 def estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: np.ndarray,
                         wheel: Wheel, dp: Optional[np.ndarray] = None, *,
                         fit: Optional[Sequence[str]] = None, fixed: Optional[dict[str, float]] = None,
@@ -187,7 +177,9 @@ def estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip: 
     ``fit`` names the free parameters (default: those of PARAMS not in ``fixed``); ``fixed``
     gives SI values for the others (defaults k = 0.025 m, c1 = 0.4, c2 = 0.15 when neither
     fitted nor given). ``known_parameters`` turns user knowledge into ``fixed``."""
-    with _single_thread_blas():
+    # Small dense problems (a 7000 x 7 SVD per iteration) run 10-60x slower when OpenBLAS
+    # spreads them over threads on a busy machine; one thread is always fastest here.
+    with single_thread():
         return _estimate_wong_reece(W, T, theta1, slip, wheel, dp, fit=fit, fixed=fixed,
                                     start=start, groups=groups, nodes=nodes, max_nfev=max_nfev)
 
