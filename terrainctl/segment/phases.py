@@ -316,14 +316,12 @@ def _command_crossings(ct: np.ndarray, cv: np.ndarray) -> tuple[np.ndarray, np.n
     return np.concatenate(([first], cross)), np.concatenate(([sv[0]], sv[flip + 1]))
 
 
-def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | None = None,
-                       cmd: np.ndarray | None = None, min_fraction: float = 0.35,
-                       rest_s: float = 0.5, smooth_s: float = 0.03) -> SegmentResult:
-    """Each lobe's rise from the zero crossing to the peak (0 -> +peak and 0 -> -peak).
+def _debiased_rate(t: np.ndarray, rate: np.ndarray, cmd_t: np.ndarray | None,
+                   cmd: np.ndarray | None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, list[str]]:
+    """Finite gyro samples with the (time-varying) bias removed, as both detectors need them.
 
-    ``rate`` is the raw gyro z rate (rad/s) on stamps ``t``; the bias is estimated and removed.
-    A lobe whose peak is below ``min_fraction`` of the typical (90th percentile) peak is a cycle
-    the robot failed to follow and is reported with kept=False.
+    Returns (t, debiased rate, bias at t, white-noise std, bias notes).
     """
     t = np.asarray(t, dtype=np.float64)
     rate = np.asarray(rate, dtype=np.float64)
@@ -333,7 +331,19 @@ def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | N
         raise NotEnoughDataError(f"only {t.size} gyro samples; cannot find turning phases")
     noise = white_noise_std(rate)
     bias_t, notes = estimate_bias(t, rate, noise, zero_cmd=_zero_command_mask(t, cmd_t, cmd))
-    r = rate - bias_t
+    return t, rate - bias_t, bias_t, noise, notes
+
+
+def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | None = None,
+                       cmd: np.ndarray | None = None, min_fraction: float = 0.35,
+                       rest_s: float = 0.5, smooth_s: float = 0.03) -> SegmentResult:
+    """Each lobe's rise from the zero crossing to the peak (0 -> +peak and 0 -> -peak).
+
+    ``rate`` is the raw gyro z rate (rad/s) on stamps ``t``; the bias is estimated and removed.
+    A lobe whose peak is below ``min_fraction`` of the typical (90th percentile) peak is a cycle
+    the robot failed to follow and is reported with kept=False.
+    """
+    t, r, bias_t, noise, notes = _debiased_rate(t, rate, cmd_t, cmd)
     fs = 1.0 / float(np.median(np.diff(t)))
     smooth_n = max(1, int(round(smooth_s * fs)) | 1)
     amp = float(np.percentile(np.abs(r), 99))
@@ -396,17 +406,9 @@ def find_rise_segments(t: np.ndarray, rate: np.ndarray, *, cmd_t: np.ndarray | N
 def find_hold_segments(t: np.ndarray, rate: np.ndarray, cmd_t: np.ndarray, cmd: np.ndarray, *,
                        settle_s: float = 0.3, min_hold_s: float = 0.15) -> SegmentResult:
     """Constant-command holds, minus a settling time for the rate lag; kept when |rate| grows."""
-    t = np.asarray(t, dtype=np.float64)
-    rate = np.asarray(rate, dtype=np.float64)
-    ok = np.isfinite(t) & np.isfinite(rate)
-    t, rate = t[ok], rate[ok]
-    if t.size < 10:
-        raise NotEnoughDataError(f"only {t.size} gyro samples; cannot find turning phases")
     cmd_t = np.asarray(cmd_t, dtype=np.float64)
     cmd = np.asarray(cmd, dtype=np.float64)
-    noise = white_noise_std(rate)
-    bias_t, notes = estimate_bias(t, rate, noise, zero_cmd=_zero_command_mask(t, cmd_t, cmd))
-    r = rate - bias_t
+    t, r, bias_t, noise, notes = _debiased_rate(t, rate, cmd_t, cmd)
     fs = 1.0 / float(np.median(np.diff(t)))
     change = np.flatnonzero(np.diff(cmd) != 0) + 1
     starts = np.concatenate(([0], change))
@@ -461,7 +463,14 @@ def _looks_like_holds(cmd_t: np.ndarray, cmd: np.ndarray) -> bool:
 
 
 def _segment_speeds(log: Log, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
-    """Mean linear speed over each [start, end] (vectorised with cumulative sums)."""
+    """Mean linear speed over each [start, end] (vectorised with cumulative sums).
+
+    Missing samples (NaN) are left out of each mean; a span with no finite sample takes the
+    speed interpolated at its middle. The first of command, odometry and wheel speeds present
+    is used (wheel speeds: the mean of the two sides).
+    """
+    starts = np.atleast_1d(np.asarray(starts, dtype=np.float64))
+    ends = np.atleast_1d(np.asarray(ends, dtype=np.float64))
     out = np.full(starts.size, np.nan)
     if starts.size == 0:
         return out
@@ -470,29 +479,18 @@ def _segment_speeds(log: Log, starts: np.ndarray, ends: np.ndarray) -> np.ndarra
             acc = np.zeros(starts.size)
             for nm in names:
                 c = log.channels[nm]
-                v = np.nan_to_num(c.v.astype(np.float64))
-                cs = np.concatenate(([0.0], np.cumsum(v)))
+                v = c.v.astype(np.float64)
+                finite = np.isfinite(v)
+                cs = np.concatenate(([0.0], np.cumsum(np.where(finite, v, 0.0))))
+                cn = np.concatenate(([0], np.cumsum(finite)))
                 i0 = np.searchsorted(c.t, starts, side="left")
                 i1 = np.searchsorted(c.t, ends, side="right")
-                cnt = i1 - i0
-                mean = np.where(cnt > 0, (cs[i1] - cs[i0]) / np.maximum(cnt, 1),
-                                np.interp(0.5 * (starts + ends), c.t, v))
-                acc += mean
+                cnt = cn[i1] - cn[i0]
+                mid = np.interp(0.5 * (starts + ends), c.t[finite], v[finite]) if finite.any() \
+                    else np.full(starts.size, np.nan)
+                acc += np.where(cnt > 0, (cs[i1] - cs[i0]) / np.maximum(cnt, 1), mid)
             return np.round(acc / len(names), 9)
     return out
-
-
-def _segment_speed(log: Log, start: float, end: float) -> float:
-    for names in (("cmd_speed",), ("odom_speed",), ("wheel_speed_l", "wheel_speed_r")):
-        if log.has(*names):
-            vals = []
-            for n in names:
-                c = log.channels[n]
-                i0, i1 = np.searchsorted(c.t, [start, end])
-                v = c.v[i0:i1] if i1 > i0 else np.interp([0.5 * (start + end)], c.t, c.v)
-                vals.append(float(np.nanmean(v)))
-            return float(np.mean(vals))
-    return float("nan")
 
 
 def _detection_smoothing(log: Log) -> float:
@@ -536,7 +534,7 @@ def segment_log(log: Log, kind: str = "auto", **kwargs: Any) -> SegmentResult:
         after_rest = bool(s.after_rest)
         if after_rest:
             # yaw rest while driving straight is no standstill: no static friction to break
-            before = _segment_speed(log, s.start_s - 0.5, s.start_s)
+            before = float(_segment_speeds(log, [s.start_s - 0.5], [s.start_s])[0])
             after_rest = bool(not np.isfinite(before) or abs(before) < STILL_SPEED)
         segs.append(replace(s, speed=float(v), after_rest=after_rest))
     res.segments = segs
