@@ -1,8 +1,9 @@
 """Error classes shared by the whole package; the CLI maps them to exit codes.
 
 Exit code table (documented in docs/cli.md):
-  0 ok, 1 internal error, 2 usage, 3 unreadable or invalid input,
-  4 required channel missing, 5 not enough data.
+  0 ok, 1 internal error, 2 usage (including an output that cannot or must not be written),
+  3 unreadable or invalid input, 4 required channel missing, 5 not enough data,
+  128 + N killed by signal N (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
 """
 
 from __future__ import annotations
@@ -25,6 +26,23 @@ class UsageError(TerrainctlError):
     """Bad options or option combinations."""
 
     exit_code = EXIT_USAGE
+
+
+class OutputError(UsageError):
+    """An output that must not be written (a folder or an input at the target) or cannot be
+    (read-only folder, disk full, a file where a folder should be, a name too long)."""
+
+
+class Interrupted(BaseException):
+    """A termination signal (SIGINT/SIGTERM/SIGHUP) turned into an exception, so ``finally``
+    blocks (temporaries, worker processes) run; not an Exception, so no ``except Exception``
+    swallows it."""
+
+    def __init__(self, signum: int) -> None:
+        import signal
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+        self.exit_code = 128 + signum
 
 
 class InputError(TerrainctlError):

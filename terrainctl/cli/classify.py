@@ -15,6 +15,7 @@ from ..errors import UsageError
 from ..io import load_runs
 from .app import app
 from .common import JSON_OPT, PROFILE_OPT, emit_json, handle_errors, info
+from .common import STRICT_OPT
 
 LABEL_HELP = "Where labels come from: terrain (the terrain channel), sidecar (the simulator's .truth.json) or dirname (the parent folder, as in BorealTC)."
 
@@ -67,6 +68,7 @@ def train_cmd(
     window: float = typer.Option(10.0, "--window", help="mcr: feature window, s."),
     smooth: Optional[float] = typer.Option(None, "--smooth", help="Temporal smoothing: probability of staying on a terrain between segments (off by default)."),
     profile: Optional[str] = PROFILE_OPT,
+    strict: bool = STRICT_OPT,
     json_out: bool = JSON_OPT,
 ) -> None:
     """Train a terrain classifier and write it as a versioned, checksummed JSON model file."""
@@ -134,6 +136,7 @@ def classify_cmd(
     label_from: Optional[str] = typer.Option(None, "--label-from", help="If given, also score against these labels. " + LABEL_HELP),
     smooth: Optional[float] = typer.Option(None, "--smooth", help="Override the model's temporal smoothing (probability of staying on a terrain)."),
     profile: Optional[str] = PROFILE_OPT,
+    strict: bool = STRICT_OPT,
     json_out: bool = JSON_OPT,
 ) -> None:
     """Label each segment of each log (per side for TIC), with scores, "unknown" and a summary."""

@@ -2,23 +2,107 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
 import os
+import signal
 import sys
+import threading
+import warnings
 from dataclasses import asdict, is_dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import typer
 
-from ..errors import EXIT_INTERNAL, TerrainctlError
+from ..errors import EXIT_INPUT, EXIT_INTERNAL, Interrupted, OutputError, TerrainctlError
 
 
-def fail(message: str, code: int) -> None:
+# Keyword parameters of the commands that name input files/folders and outputs: every output
+# is checked against every input before any work (and atomic_path re-checks derived outputs).
+INPUT_PARAMS = ("logs", "classifier", "calibration", "model_path", "effects_file", "manifest")
+OUTPUT_PARAMS = ("output", "features", "calibrate", "plot", "markdown", "table", "out_dir")
+FOLDER_OUTPUTS = ("plot", "markdown", "out_dir")
+ERROR_KINDS = {1: "internal", 2: "usage", 3: "input", 4: "channel_missing", 5: "not_enough_data"}
+
+
+def _printable(text: str) -> str:
+    """Undecodable bytes of file names (surrogate escapes) shown as \\xNN, never a crash."""
+    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
+def fail(message: str, code: int, json_mode: bool = False, kind: str | None = None) -> None:
+    """One line on stderr; with --json also ``{"error", "exit_code", "kind"}`` on stdout, so a
+    pipeline (``| jq``) sees the failure."""
+    message = _printable(message)
     typer.echo(f"terrainctl: error: {message}", err=True)
+    if json_mode:
+        doc = {"error": message, "exit_code": code,
+               "kind": kind or ERROR_KINDS.get(code, "interrupted" if code > 128 else "error")}
+        try:
+            sys.stdout.write(json.dumps(doc) + "\n")
+            sys.stdout.flush()
+        except (BrokenPipeError, ValueError):
+            pass
     raise typer.Exit(code)
+
+
+def _paths(value: Any) -> list[Any]:
+    items = value if isinstance(value, (list, tuple)) else [value]
+    return [v for v in items if isinstance(v, os.PathLike)]
+
+
+def _check_outputs(kwargs: dict[str, Any]) -> list[Any]:
+    """The command's input paths; refuses an output that resolves to one of them."""
+    from ..io.atomic import check_not_input
+    inputs = [p for name in INPUT_PARAMS for p in _paths(kwargs.get(name))]
+    for name in OUTPUT_PARAMS:
+        for out in _paths(kwargs.get(name)):
+            if str(out) == "-":
+                continue
+            label = f"--{name.replace('_', '-')} {out}"
+            check_not_input(out, label, inputs)
+            if name in FOLDER_OUTPUTS and (out.exists() or out.is_symlink()) and not out.is_dir():
+                raise OutputError(f"{label}: exists and is not a folder")
+    return inputs
+
+
+@contextlib.contextmanager
+def _terminating_signals() -> Iterator[None]:
+    """SIGTERM/SIGHUP raise Interrupted (so temporaries are removed on the way out), unless
+    someone (a batch) already handles them; the previous handlers come back afterwards."""
+    installed = {}
+    if threading.current_thread() is threading.main_thread():
+        def _raise(signum: int, _frame: Any) -> None:
+            raise Interrupted(signum)
+        for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+            if sig is not None and signal.getsignal(sig) == signal.SIG_DFL:
+                installed[sig] = signal.signal(sig, _raise)
+    try:
+        yield
+    finally:
+        for sig, old in installed.items():
+            signal.signal(sig, old)
+
+
+@contextlib.contextmanager
+def _warnings_as_lines() -> Iterator[None]:
+    """Damaged-input warnings as one ``terrainctl: warning:`` line each (no source line);
+    numeric overflow in damaged data is not a numpy warning on stderr (np.errstate)."""
+    from ..io.damage import DamagedInputWarning
+    with warnings.catch_warnings():
+        shown = warnings.showwarning
+
+        def show(message: Any, category: type, *rest: Any, **kw: Any) -> None:
+            if issubclass(category, DamagedInputWarning):
+                typer.echo(_printable(f"terrainctl: warning: {message}"), err=True)
+            else:
+                shown(message, category, *rest, **kw)
+        warnings.simplefilter("always", DamagedInputWarning)
+        warnings.showwarning = show
+        yield
 
 
 def handle_errors(fn: Callable) -> Callable:
@@ -26,26 +110,44 @@ def handle_errors(fn: Callable) -> Callable:
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        json_mode = bool(kwargs.get("json_out"))
         try:
-            return fn(*args, **kwargs)
+            from ..io.atomic import protect_inputs
+            from ..io.damage import strict_reading
+            with _terminating_signals(), _warnings_as_lines(), \
+                    np.errstate(over="ignore", under="ignore", invalid="ignore", divide="ignore"):
+                inputs = _check_outputs(kwargs)
+                with protect_inputs(inputs), strict_reading(bool(kwargs.get("strict"))):
+                    return fn(*args, **kwargs)
         except typer.Exit:
             raise
+        except Interrupted as exc:
+            if exc.signum == signal.SIGINT or threading.current_thread() is not threading.main_thread():
+                raise   # a batch running this command in-process stops as a whole
+            fail(f"terminated by {exc}", exc.exit_code, json_mode, "interrupted")
         except TerrainctlError as exc:
-            fail(str(exc), exc.exit_code)
+            fail(str(exc), exc.exit_code, json_mode,
+                 "output" if isinstance(exc, OutputError) else None)
         except KeyboardInterrupt:
-            fail("interrupted", 130)
+            fail("interrupted", 130, json_mode, "interrupted")
         except BrokenPipeError:
             # Downstream of a shell pipeline closed early (e.g. `| head`): not an error.
             try:
                 sys.stdout = open(os.devnull, "w")
             finally:
                 raise typer.Exit(0)
+        except RecursionError:
+            fail("input nested too deeply to process", EXIT_INPUT, json_mode)
+        except OSError as exc:
+            # The environment, not a bug: a file vanished, a device error, permissions.
+            where = f"{exc.filename}: " if exc.filename else ""
+            fail(f"{where}{exc.strerror or exc}", EXIT_INPUT, json_mode)
         except Exception as exc:  # noqa: BLE001 - the last line of defence
             if os.environ.get("TERRAINCTL_DEBUG"):
                 raise
             detail = str(exc).splitlines()[0] if str(exc) else ""
             fail(f"internal error: {type(exc).__name__}: {detail} "
-                 "(set TERRAINCTL_DEBUG=1 for a traceback)", EXIT_INTERNAL)
+                 "(set TERRAINCTL_DEBUG=1 for a traceback)", EXIT_INTERNAL, json_mode)
 
     return wrapper
 
@@ -79,7 +181,7 @@ def emit_json(obj: Any) -> None:
 
 def info(message: str) -> None:
     """Human messages go to stderr so stdout stays machine-readable."""
-    typer.echo(message, err=True)
+    typer.echo(_printable(message), err=True)
 
 
 def progress_enabled(json_mode: bool) -> bool:
@@ -113,3 +215,4 @@ def stderr_console():
 PROFILE_OPT = typer.Option(None, "--profile", "-p", help="Profile name (see `terrainctl profiles`) or TOML file.")
 MSG_DIR_OPT = typer.Option(None, "--msg-dir", help="Folder of .msg files for bags without embedded definitions.")
 JSON_OPT = typer.Option(False, "--json", help="Print one JSON document on stdout.")
+STRICT_OPT = typer.Option(False, "--strict", help="Refuse damaged input (non-finite cells, short rows, a cut-off last line) instead of warning.")

@@ -11,6 +11,7 @@ import typer
 from ..errors import UsageError
 from .app import app
 from .common import JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_errors, info
+from .common import STRICT_OPT
 
 MODELS = ("soil", "drawbar", "mcr")
 
@@ -100,6 +101,7 @@ def diagnose_cmd(
     max_steps: int = typer.Option(3, "--max-steps", help="Forward selection: at most this many effects."),
     exact_cv: bool = typer.Option(False, "--exact-cv", help="Refit every held-out fold in full (slower) instead of one Gauss-Newton step."),
     profile: Optional[str] = PROFILE_OPT,
+    strict: bool = STRICT_OPT,
     msg_dir: Optional[Path] = MSG_DIR_OPT,
 ) -> None:
     """Compare a model with measurements, show where it fails, name the missing effect."""

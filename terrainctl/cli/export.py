@@ -13,6 +13,7 @@ from ..io import load_log
 from ..io.atomic import atomic_path
 from .app import app
 from .common import MSG_DIR_OPT, PROFILE_OPT, handle_errors, info
+from .common import STRICT_OPT
 
 
 @app.command("export")
@@ -23,6 +24,7 @@ def export_cmd(
     output: Path = typer.Option(..., "--output", "-o", help="OUT.parquet or OUT.csv ('-' for CSV on stdout)."),
     rate: Optional[float] = typer.Option(None, "--rate", help="Resample on a uniform grid at this rate (Hz); default: stamps of the fastest channel."),
     profile: Optional[str] = PROFILE_OPT,
+    strict: bool = STRICT_OPT,
     msg_dir: Optional[Path] = MSG_DIR_OPT,
 ) -> None:
     """Write the channels aligned on one time base (no extrapolation, gaps left as NaN)."""

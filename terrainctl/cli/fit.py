@@ -17,6 +17,7 @@ from ..errors import UsageError
 from ..io import load_runs
 from .app import app
 from .common import JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, handle_errors
+from .common import STRICT_OPT
 
 MODELS = ("mcr", "soil", "drawbar")
 
@@ -54,6 +55,7 @@ def fit_cmd(
     logs: list[Path] = typer.Argument(..., help="Logs to fit (CSV files sharing a run number form one run)."),
     model: str = typer.Option(..., "--model", "-m", help="mcr | soil | drawbar"),
     profile: Optional[str] = PROFILE_OPT,
+    strict: bool = STRICT_OPT,
     msg_dir: Optional[Path] = MSG_DIR_OPT,
     json_out: bool = JSON_OPT,
     plot: Optional[Path] = typer.Option(None, "--plot", help="Write figures (PNG) into this folder."),

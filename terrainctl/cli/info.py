@@ -13,6 +13,7 @@ from ..io.summary import summarize
 from .app import app
 from .common import (JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_errors, make_table,
                      stdout_console)
+from .common import STRICT_OPT
 
 
 @app.command("info")
@@ -20,6 +21,7 @@ from .common import (JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_error
 def info_cmd(
     logs: list[Path] = typer.Argument(..., help="Log file(s)/bag folder(s); several CSV files together are one run."),
     profile: Optional[str] = PROFILE_OPT,
+    strict: bool = STRICT_OPT,
     msg_dir: Optional[Path] = MSG_DIR_OPT,
     json_out: bool = JSON_OPT,
 ) -> None:

@@ -11,6 +11,7 @@ from ..errors import UsageError
 from ..io import load_runs
 from .app import app
 from .common import JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_errors, info
+from .common import STRICT_OPT
 
 
 @app.command("report")
@@ -28,8 +29,10 @@ def report_cmd(
     wheel_radius: Optional[float] = typer.Option(None, "--wheel-radius", help="Wheel radius r (m) for soil/drawbar; default from the profile/sidecar."),
     wheel_width: Optional[float] = typer.Option(None, "--wheel-width", help="Wheel width b (m) for soil/drawbar; default from the profile/sidecar."),
     profile: Optional[str] = PROFILE_OPT,
+    strict: bool = STRICT_OPT,
     msg_dir: Optional[Path] = MSG_DIR_OPT,
     json_out: bool = JSON_OPT,
+    force: bool = typer.Option(False, "--force", help="Replace an earlier --markdown report folder."),
 ) -> None:
     """Write a report: data overview, MCR curves, c and phi, drawbar pull, classification, diagnose."""
     from ..report import ReportOptions, build_report, write_html, write_markdown
@@ -46,7 +49,7 @@ def report_cmd(
     report = build_report(runs, opts)
     write_html(report, output)
     if markdown is not None:
-        write_markdown(report, markdown)
+        write_markdown(report, markdown, replace=force)
     nfig = sum(len(s.all_figures()) for s in report.sections)
     if json_out:
         emit_json({"output": str(output), "markdown": str(markdown) if markdown else None,

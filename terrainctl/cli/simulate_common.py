@@ -13,6 +13,7 @@ from .common import info
 
 FORMAT_OPT = typer.Option("csv", "--format", "-f", help="csv | mcap | mcap-json | bag | ros2")
 OUTPUT_OPT = typer.Option(..., "--output", "-o", help="Output log path (a folder for ros2).")
+FORCE_OPT = typer.Option(False, "--force", help="Replace a ROS 2 bag folder written earlier at --output.")
 SEED_OPT = typer.Option(0, "--seed", help="Random seed (same seed, same bytes).")
 EFFECT_OPT = typer.Option(None, "--effect", "-e",
                           help="Physical/sensor effect NAME[:param=value,...]; repeatable.")
@@ -40,9 +41,9 @@ def parse_effects(specs: list[str] | None) -> list[tuple[str, dict[str, float]]]
     return [parse_effect(s) for s in (specs or [])]
 
 
-def write_simulated(log: Log, truth: dict, output: Path, fmt: str) -> None:
+def write_simulated(log: Log, truth: dict, output: Path, fmt: str, force: bool = False) -> None:
     if fmt not in WRITE_FORMATS:
         raise UsageError(f"--format must be one of {', '.join(WRITE_FORMATS)}")
-    write_log(log, output, fmt, truth=truth)
+    write_log(log, output, fmt, truth=truth, replace_folder=force)
     info(f"wrote {output} ({fmt}, {log.duration_s:.1f} s, {len(log.channels)} channels) "
          f"and {output.name}.truth.json")

@@ -12,7 +12,7 @@ from ..errors import UsageError
 from ..simulate.robot import EFFECTS, ROBOTS, TERRAINS, simulate_robot
 from .app import simulate_app
 from .common import handle_errors
-from .simulate_common import EFFECT_OPT, FORMAT_OPT, OUTPUT_OPT, SEED_OPT, parse_effects, write_simulated
+from .simulate_common import EFFECT_OPT, FORCE_OPT, FORMAT_OPT, OUTPUT_OPT, SEED_OPT, parse_effects, write_simulated
 
 
 def _effect_help() -> str:
@@ -70,6 +70,7 @@ def _make(manoeuvre: str) -> Callable:
         steps: Optional[int] = typer.Option(None, "--steps", help="FSP/spiral: number of rate steps (15)."),
         fmt: str = FORMAT_OPT,
         output: Path = OUTPUT_OPT,
+        force: bool = FORCE_OPT,
         seed: int = SEED_OPT,
         effect: Optional[list[str]] = EFFECT_OPT,
     ) -> None:
@@ -79,7 +80,7 @@ def _make(manoeuvre: str) -> Callable:
                                     amplitude=amplitude * math.pi / 180.0, vfr_t0=t0,
                                     vfr_dt=period_step, vfr_t_min=period_min, hold_s=hold,
                                     steps=steps)
-        write_simulated(log, truth, output, fmt)
+        write_simulated(log, truth, output, fmt, force)
 
     cmd.__name__ = f"simulate_{manoeuvre}_cmd"
     return cmd

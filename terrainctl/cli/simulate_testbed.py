@@ -11,7 +11,7 @@ from ..simulate.testbed import DEFAULT_LOADS, EFFECT_DEFAULTS, simulate_testbed
 from ..terramechanics.soils import SOILS
 from .app import simulate_app
 from .common import handle_errors
-from .simulate_common import EFFECT_OPT, FORMAT_OPT, OUTPUT_OPT, SEED_OPT, parse_effects, write_simulated
+from .simulate_common import EFFECT_OPT, FORCE_OPT, FORMAT_OPT, OUTPUT_OPT, SEED_OPT, parse_effects, write_simulated
 
 
 def _effect_help() -> str:
@@ -43,6 +43,7 @@ def simulate_testbed_cmd(
     c2: float = typer.Option(0.20, "--c2", help="Truth theta_m coefficient c2."),
     fmt: str = FORMAT_OPT,
     output: Path = OUTPUT_OPT,
+    force: bool = FORCE_OPT,
     seed: int = SEED_OPT,
     effect: Optional[list[str]] = EFFECT_OPT,
 ) -> None:
@@ -52,4 +53,4 @@ def simulate_testbed_cmd(
                                   effects=parse_effects(effect), rate_hz=rate, duration=duration,
                                   wheel_radius=wheel_radius, wheel_width=wheel_width,
                                   carriage_speed=speed, c1=c1, c2=c2, sweep=sweep)
-    write_simulated(log, truth, output, fmt)
+    write_simulated(log, truth, output, fmt, force)

@@ -11,7 +11,7 @@ from ..errors import UsageError
 from ..simulate.vibration import TERRAINS, simulate_vibration
 from .app import simulate_app
 from .common import handle_errors
-from .simulate_common import EFFECT_OPT, FORMAT_OPT, OUTPUT_OPT, SEED_OPT, parse_effects, write_simulated
+from .simulate_common import EFFECT_OPT, FORCE_OPT, FORMAT_OPT, OUTPUT_OPT, SEED_OPT, parse_effects, write_simulated
 
 EFFECTS = {"noise": ("level",), "model-error": ("level",)}
 
@@ -36,6 +36,7 @@ def simulate_vibration_cmd(
         help="Transfer-function model: pioneer3at (default), pioneer3at-4k, or a JSON file of num/den coefficients."),
     fmt: str = FORMAT_OPT,
     output: Path = OUTPUT_OPT,
+    force: bool = FORCE_OPT,
     seed: int = SEED_OPT,
     effect: Optional[list[str]] = EFFECT_OPT,
 ) -> None:
@@ -60,4 +61,4 @@ def simulate_vibration_cmd(
                                     speed=speed, duration=duration, seed=seed, rate_hz=rate,
                                     model=vehicle_model, noise_level=noise_level, model_error=model_error)
     truth["effects"] = [{"name": n, **p} for n, p in parse_effects(effect)]
-    write_simulated(log, truth, output, fmt)
+    write_simulated(log, truth, output, fmt, force)

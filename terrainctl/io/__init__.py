@@ -136,8 +136,11 @@ def load_runs(paths: list[str | Path], profile: str | Profile | None = None,
     return [load_log(g, prof, msg_dir) for g in group_runs(paths)]
 
 
-def write_log(log: Log, path: str | Path, fmt: str, truth: dict | None = None) -> None:
-    """Write ``log`` in ``fmt`` (one of WRITE_FORMATS) atomically, with an optional truth sidecar."""
+def write_log(log: Log, path: str | Path, fmt: str, truth: dict | None = None,
+              replace_folder: bool = False) -> None:
+    """Write ``log`` in ``fmt`` (one of WRITE_FORMATS) atomically, with an optional truth sidecar.
+
+    ``replace_folder``: a ROS 2 bag folder written earlier at ``path`` may be replaced."""
     if fmt not in WRITE_FORMATS:
         raise UsageError(f"unknown output format {fmt!r}; choose one of {', '.join(WRITE_FORMATS)}")
     if fmt == "csv":
@@ -145,7 +148,7 @@ def write_log(log: Log, path: str | Path, fmt: str, truth: dict | None = None) -
         write_csv(log, path)
     else:
         from .ros_write import write_ros
-        write_ros(log, path, fmt)
+        write_ros(log, path, fmt, replace_folder=replace_folder)
     if truth is not None:
         from .atomic import write_text_atomic
         write_text_atomic(sidecar_path(path), json.dumps(truth, indent=2, sort_keys=True) + "\n")

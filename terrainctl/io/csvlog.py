@@ -19,10 +19,14 @@ from ..channels import CHANNELS
 from ..errors import InputError
 from ..log import Log
 from .atomic import atomic_path
+from .damage import damaged
 from .profiles import Mapping, Profile
 
 TIME_COLUMNS_S = ("t", "time", "__time", "time_s", "timestamp")
 TIME_COLUMNS_NS = ("%time",)
+# Beyond this magnitude a value's square overflows float64: no physical channel gets there,
+# it is damage (a "1e308" cell), and keeping it would only turn statistics into inf.
+MAX_MAGNITUDE = 1e150
 _NAN_TOKENS = ("", "nan", "-nan", "na", "n/a", "null", "none")
 
 
@@ -117,6 +121,7 @@ def read_csv_run(paths: list[Path], profile: Profile) -> Log:
         df.columns = [c.strip() for c in df.columns]
         t, tname = _time_seconds(df, path)
         _check_time(t, path, tname)
+        log.warnings.extend(_row_damage(path, _sniff_delimiter(",".join(header)), len(header)))
         time_cols.append(tname)
         maps = _mappings_for(list(df.columns), profile)
         mapped = {m.source for m in maps}
@@ -137,6 +142,13 @@ def read_csv_run(paths: list[Path], profile: Profile) -> Log:
                     log.add(m.channel, t[keep], vals[keep], unit="", source=f"{path.name}:{m.source}")
                 continue
             v = _numeric(raw.replace("", np.nan) if raw.dtype == object else raw, path, m.source)
+            bad = np.isinf(v) | (np.abs(np.nan_to_num(v)) > MAX_MAGNITUDE)
+            if bad.any():
+                row = int(np.argmax(bad)) + 2
+                log.warnings.append(damaged(
+                    f"{path.name}: {int(bad.sum())} non-finite or out-of-range value(s) in "
+                    f"{m.source} (first at line {row}: {str(raw.iloc[row - 2]).strip()!r}) dropped"))
+                v = np.where(bad, np.nan, v)
             keep = np.isfinite(v)
             ndrop = int((~keep).sum())
             if ndrop and ndrop < v.size and not _sparse_layout(df, tname):
@@ -149,6 +161,34 @@ def read_csv_run(paths: list[Path], profile: Profile) -> Log:
                     source=f"{path.name}:{m.source}")
     log.time_base = f"csv:{time_cols[0]}" if len(set(time_cols)) == 1 else "csv:" + "/".join(time_cols)
     return log
+
+
+def _row_damage(path: Path, sep: str, ncols: int) -> list[str]:
+    """Warnings (or, strict, an error) for rows with fewer cells than the header and for a
+    last line without its newline: the marks of a truncated or damaged file."""
+    data = path.read_bytes()
+    out = []
+    if data and not data.endswith((b"\n", b"\r")):
+        out.append(damaged(f"{path.name}: the last line has no newline; the file may be "
+                           "truncated (its last row may be cut short)"))
+    if b'"' in data:
+        with path.open("r", encoding="utf-8-sig", newline="") as f:
+            widths = np.array([len(r) for r in csv.reader(f, delimiter=sep) if r], dtype=np.int64)
+    else:
+        arr = np.frombuffer(data, dtype=np.uint8)
+        ends = np.flatnonzero(arr == 10)
+        if not data.endswith(b"\n"):
+            ends = np.append(ends, arr.size)
+        starts = np.concatenate([[0], ends[:-1] + 1])
+        seps = np.concatenate([[0], np.cumsum(arr == ord(sep))])
+        widths = seps[ends] - seps[starts] + 1
+        lengths = ends - starts - (arr[np.maximum(ends - 1, 0)] == 13)
+        widths = widths[lengths > 0]
+    short = np.flatnonzero(widths[1:] < ncols)
+    if short.size:
+        out.append(damaged(f"{path.name}: {short.size} row(s) with fewer cells than the header "
+                           f"(first at data row {int(short[0]) + 1}); their missing cells are empty"))
+    return out
 
 
 def _sparse_layout(df: pd.DataFrame, tname: str) -> bool:

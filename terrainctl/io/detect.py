@@ -54,5 +54,5 @@ def _looks_like_text_table(head: bytes) -> bool:
             text = head[:-4].decode("utf-8")
         except UnicodeDecodeError:
             return False
-    first = text.lstrip("\ufeff").splitlines()[0] if text.strip() else ""
+    first = (text.lstrip("\ufeff").splitlines() or [""])[0]
     return "," in first or "\t" in first or ";" in first

@@ -725,9 +725,11 @@ def _header_ns(msg: Any) -> int:
     if sec is None:
         return -1
     try:
-        return int(sec) * 1_000_000_000 + int(nsec or 0)
-    except (TypeError, ValueError):
+        ns = int(sec) * 1_000_000_000 + int(nsec or 0)
+    except (TypeError, ValueError, OverflowError):
         return -1
+    # A stamp beyond int64 nanoseconds (year 2262) is damage, read as "no header stamp".
+    return ns if 0 <= ns < 2**63 else -1
 
 
 def _first_attr(obj: Any, names: tuple[str, ...]) -> Any:

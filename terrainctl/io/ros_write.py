@@ -31,7 +31,7 @@ import numpy as np
 from ..channels import WHEELS
 from ..errors import InputError, UsageError
 from ..log import Log
-from .atomic import atomic_path
+from .atomic import atomic_path, is_ros2_bag
 from .rawlayout import fill_column, walk
 
 ROS_WRITE_FORMATS = ("mcap", "mcap-json", "bag", "ros2")
@@ -328,7 +328,8 @@ def _connections(streams: list[_Stream], add: Any) -> list[Any]:
 
 # -- writers --------------------------------------------------------------------------------
 
-def write_ros(log: Log, path: str | Path, fmt: str, compression: str | None = None) -> None:
+def write_ros(log: Log, path: str | Path, fmt: str, compression: str | None = None,
+              replace_folder: bool = False) -> None:
     """Write ``log`` as ``fmt`` (mcap, mcap-json, bag, ros2) atomically.
 
     ``compression``: for "bag" one of None, "bz2", "lz4" (chunk compression); for MCAP
@@ -339,7 +340,9 @@ def write_ros(log: Log, path: str | Path, fmt: str, compression: str | None = No
     if not streams:
         raise InputError(f"{log.label}: no channel with samples to write")
     target = Path(path)
-    with atomic_path(target, suffix="" if fmt == "ros2" else None) as tmp:
+    folder = dict(suffix="", is_own_folder=is_ros2_bag, replace_folder=replace_folder) \
+        if fmt == "ros2" else {}
+    with atomic_path(target, **folder) as tmp:
         if fmt == "mcap":
             _write_mcap(streams, tmp, json_mode=False, compression=compression)
         elif fmt == "mcap-json":

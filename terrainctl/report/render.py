@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UsageError
-from ..io.atomic import atomic_path
+from ..io.atomic import atomic_path, folder_holding_only
 from .model import NOTE, OK, SKIPPED, Report, Section, Table
 
 _CSS = """
@@ -146,21 +146,22 @@ def to_markdown(report: Report) -> tuple[str, dict[str, bytes]]:
     return "\n".join(parts), images
 
 
-def write_markdown(report: Report, folder: str | Path) -> None:
-    """Write ``folder/report.md`` and ``folder/img/*.png``, replacing an earlier report there.
+is_markdown_report = folder_holding_only(lambda name: name in ("report.md", "img"))
 
-    A folder holding anything but an earlier report is refused, so a mistyped path cannot
-    replace someone's files."""
+
+def write_markdown(report: Report, folder: str | Path, replace: bool = False) -> None:
+    """Write ``folder/report.md`` and ``folder/img/*.png``; an earlier report there is
+    replaced only with ``replace`` (--force). A folder holding anything but an earlier report
+    is refused, so a mistyped path cannot replace someone's files."""
     folder = Path(folder)
-    if folder.exists():
-        if not folder.is_dir():
-            raise UsageError(f"--markdown {folder}: exists and is not a folder")
-        entries = {p.name for p in folder.iterdir()}
-        if entries and not entries <= {"report.md", "img"}:
-            raise UsageError(f"--markdown {folder}: folder holds other files; give an empty or "
-                             "new folder (or one with an earlier report)")
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"--markdown {folder}: exists and is not a folder")
+    if folder.is_dir() and not is_markdown_report(folder):
+        raise UsageError(f"--markdown {folder}: folder holds other files; give an empty or "
+                         "new folder (or one with an earlier report and --force)")
     text, images = to_markdown(report)
-    with atomic_path(folder, suffix="") as tmp:
+    with atomic_path(folder, suffix="", is_own_folder=is_markdown_report,
+                     replace_folder=replace) as tmp:
         (tmp / "img").mkdir(parents=True)
         (tmp / "report.md").write_text(text, encoding="utf-8")
         for name, data in images.items():

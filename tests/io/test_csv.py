@@ -100,7 +100,11 @@ def test_bad_input_exit_3_one_line_no_output(tmp_path, name, cmd):
     assert "Traceback" not in r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and name in lines[0], lines
-    assert r.stdout == ""
+    if cmd == "info":   # --json: the error as a JSON object on stdout too (issue 13 item 11)
+        doc = json.loads(r.stdout)
+        assert doc["exit_code"] == 3 and doc["kind"] == "input" and name in doc["error"]
+    else:
+        assert r.stdout == ""
     assert not out.exists()
     assert sorted(x.name for x in tmp_path.iterdir()) == ([name] if name != "missing.csv" else [])
 
