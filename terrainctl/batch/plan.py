@@ -1,16 +1,25 @@
 """From globs / a manifest / stdin to a list of jobs: one job per run, with its output path.
 
 CSV files sharing a run number in one folder (imu_03.csv + pro_03.csv) are one run, as
-everywhere in terrainctl (``io.group_runs``). A job is skipped when its output exists and is
-newer than every input file: re-running a batch after a crash or with new logs only does the
-missing work.
+everywhere in terrainctl (``io.group_runs``). A job is skipped when its outputs exist and
+were made by the same command line: the *resume key* (command, options, tool version, and every
+input's path, size, mtime and SHA-256) is stored beside each output (``.LOG.COMMAND.key``) and
+must match. Re-running after a crash or with new logs only does the missing work; changed
+options, a changed or renamed-over log, a new terrainctl version redo the work.
+
+Paths: only command-line patterns are globs, and an existing path is taken literally (a file
+may be called ``log[1].csv``); manifest and stdin lines are always literal. Anything that is not
+a regular file or a folder (a FIFO, a device) is skipped with a message, never opened.
 """
 
 from __future__ import annotations
 
 import glob
+import hashlib
+import json
 import os
 import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
@@ -35,7 +44,9 @@ class Job:
     def argv(self) -> list[str]:
         """The command line run in-process (always with --json: the result is the JSON)."""
         # "{log}" in an option value becomes this run's key: per-log plot folders, feature files.
-        out = [self.command, *self.inputs, *(a.replace("{log}", self.key) for a in self.args)]
+        # An input named like an option ("-dash.csv") is passed as "./-dash.csv".
+        inputs = [f"./{p}" if p.startswith("-") else p for p in self.inputs]
+        out = [self.command, *inputs, *(a.replace("{log}", self.key) for a in self.args)]
         if self.command == "report":
             if self.output is None:
                 raise UsageError("batch report needs --out-dir (one HTML file per log)")
@@ -48,16 +59,41 @@ class Job:
                 "args": list(self.args), "output": self.output}
 
 
+    @property
+    def key_file(self) -> str | None:
+        """Where the resume key is kept: hidden, beside the result file."""
+        if self.result_file is None:
+            return None
+        head, tail = os.path.split(self.result_file)
+        return os.path.join(head, f".{tail[:-len('.json')] if tail.endswith('.json') else tail}.key")
+
+
 @dataclass
 class Inputs:
     runs: list[list[Path]] = field(default_factory=list)
     unmatched: list[str] = field(default_factory=list)  # patterns that matched nothing
+    skipped: list[str] = field(default_factory=list)    # "path: reason" (FIFOs, devices)
 
 
-def _expand(pattern: str) -> list[str]:
+def _expand(pattern: str, literal: bool) -> list[str]:
+    if literal or os.path.lexists(pattern):
+        return [pattern] if os.path.lexists(pattern) else []
     if glob.has_magic(pattern):
         return sorted(glob.glob(pattern, recursive=True))
-    return [pattern] if os.path.exists(pattern) else []
+    return []
+
+
+def not_a_log_reason(path: str) -> str | None:
+    """Why ``path`` cannot be a log without being opened (opening a FIFO blocks)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        return f"cannot read ({exc.strerror or exc})"
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
+            else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file")
+    return f"{kind}, not a log file; skipped"
 
 
 def read_manifest_lines(lines: Iterable[str]) -> list[str]:
@@ -72,7 +108,7 @@ def read_manifest_lines(lines: Iterable[str]) -> list[str]:
 
 def collect_inputs(patterns: list[str], manifest: Path | None = None,
                    stdin_lines: Iterable[str] | None = None) -> Inputs:
-    specs = list(patterns)
+    specs = [(p, False) for p in patterns]
     if manifest is not None:
         try:
             text = Path(manifest).read_text(encoding="utf-8")
@@ -80,19 +116,23 @@ def collect_inputs(patterns: list[str], manifest: Path | None = None,
             raise InputError(f"--manifest {manifest}: cannot read ({exc})") from None
         base = Path(manifest).parent
         for line in read_manifest_lines(text.splitlines()):
-            specs.append(line if os.path.isabs(line) else str(base / line))
+            specs.append((line if os.path.isabs(line) else str(base / line), True))
     if stdin_lines is not None:
-        specs += read_manifest_lines(stdin_lines)
+        specs += [(line, True) for line in read_manifest_lines(stdin_lines)]
     res = Inputs()
     paths: list[str] = []
     seen: set[str] = set()
-    for spec in specs:
-        hits = _expand(spec)
+    for spec, literal in specs:
+        hits = _expand(spec, literal)
         if not hits:
             res.unmatched.append(spec)
         for h in hits:
             # Truth sidecars sit beside simulated logs and match "*" globs; they are not logs.
             if h.endswith(".truth.json"):
+                continue
+            reason = not_a_log_reason(h)
+            if reason is not None:
+                res.skipped.append(f"{h}: {reason}")
                 continue
             real = os.path.realpath(h)
             if real not in seen:
@@ -123,7 +163,10 @@ def run_key(run: list[Path], root: Path) -> str:
         stem = f"run_{m.group(1)}"
     parts = [p for p in rel.parent.parts if p not in ("", ".")] + [stem]
     key = "__".join(parts)
-    return re.sub(r"[^A-Za-z0-9_.=-]+", "_", key).strip("_.") or "log"
+    # Letters of any script are kept (a Japanese or accented log name stays readable);
+    # separators, spaces and undecodable bytes become "_".
+    key = re.sub(r"[^\w.=-]+", "_", key.encode("utf-8", "replace").decode("utf-8"))
+    return key.strip("_.") or "log"
 
 
 def common_root(runs: list[list[Path]]) -> Path:
@@ -159,33 +202,50 @@ def plan_jobs(runs: list[list[Path]], command: str, args: list[str],
     return jobs
 
 
-def _newest_input_mtime(paths: Iterable[str]) -> float:
-    newest = 0.0
-    for p in paths:
-        pp = Path(p)
-        try:
-            if pp.is_dir():
-                for root, _dirs, files in os.walk(pp):
-                    for f in files:
-                        newest = max(newest, os.stat(os.path.join(root, f)).st_mtime)
-                newest = max(newest, pp.stat().st_mtime)
-            else:
-                newest = max(newest, pp.stat().st_mtime)
-            side = pp.with_name(pp.name + ".truth.json")
-            if side.is_file():
-                newest = max(newest, side.stat().st_mtime)
-        except OSError:
-            return float("inf")
-    return newest
+def _file_entries(path: Path) -> list[Path]:
+    if path.is_dir():
+        return sorted(p for p in path.rglob("*") if p.is_file())
+    side = path.with_name(path.name + ".truth.json")
+    return [path] + ([side] if side.is_file() else [])
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def resume_key(job: Job) -> str | None:
+    """SHA-256 of what makes a result: command, options, tool version, and each input file's
+    absolute path, size, mtime and content hash (None when an input cannot be read)."""
+    from .. import __version__
+    files = []
+    try:
+        for raw in job.inputs:
+            for p in _file_entries(Path(raw)):
+                st = p.stat()
+                files.append([os.fsencode(os.path.abspath(p)).hex(), st.st_size, st.st_mtime_ns,
+                              _sha256(p)])
+    except OSError:
+        return None
+    doc = {"command": job.command, "args": [a.replace("{log}", job.key) for a in job.args],
+           "version": __version__, "files": files, "output": job.output}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
 def is_up_to_date(job: Job) -> bool:
-    """Output files exist and are newer than every input (and its truth sidecar)."""
-    if job.result_file is None:
+    """The outputs exist and their stored resume key is this job's key."""
+    if job.result_file is None or job.key_file is None:
         return False
     outs = [job.result_file] + ([job.output] if job.output and job.output != job.result_file else [])
-    try:
-        oldest_out = min(os.stat(o).st_mtime for o in outs)
-    except OSError:
+    if not all(os.path.isfile(o) for o in outs):
         return False
-    return oldest_out >= _newest_input_mtime(job.inputs)
+    try:
+        with open(job.key_file, encoding="utf-8") as f:
+            stored = f.read().strip()
+    except (OSError, UnicodeDecodeError):
+        return False
+    key = resume_key(job)
+    return key is not None and stored == key

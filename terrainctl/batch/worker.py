@@ -14,7 +14,7 @@ import threading
 import time
 from typing import Any
 
-from .plan import Job, is_up_to_date
+from .plan import Job, is_up_to_date, resume_key
 
 OK = "ok"
 FAILED = "failed"
@@ -70,6 +70,10 @@ def run_job(job: Job, force: bool = False) -> dict[str, Any]:
     if not force and is_up_to_date(job):
         rec.update(status=SKIPPED, exit_code=0, result=_load_previous(job))
         return rec
+    key = resume_key(job) if job.key_file is not None else None   # before: inputs may change
+    if job.key_file is not None:
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(job.key_file)     # an output being redone is not up to date meanwhile
     cmd = _command()
     t0 = time.perf_counter()
     out, err = io.StringIO(), io.StringIO()
@@ -96,8 +100,14 @@ def run_job(job: Job, force: bool = False) -> dict[str, Any]:
         return rec
     rec.update(status=OK, result=result)
     if job.result_file is not None:
+        from ..errors import TerrainctlError
         from ..io.atomic import write_text_atomic
-        write_text_atomic(job.result_file, text if text.endswith("\n") else text + "\n")
+        try:
+            write_text_atomic(job.result_file, text if text.endswith("\n") else text + "\n")
+            if key is not None:
+                write_text_atomic(job.key_file, key + "\n")
+        except TerrainctlError as exc:
+            rec.update(status=FAILED, exit_code=exc.exit_code, error=str(exc))
     return rec
 
 

@@ -7,14 +7,18 @@ option table, so `batch fit --model mcr 'logs/*.mcap'` needs no separator.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import signal
 import sys
+import threading
 from pathlib import Path
-from typing import Optional
+from typing import Any, Iterator, Optional
 
 import typer
 
-from ..errors import UsageError
+from ..errors import Interrupted, UsageError
 from .app import app
 from .common import handle_errors, info, to_jsonable
 
@@ -39,11 +43,18 @@ def _split_passthrough(command: str, tokens: list[str]) -> tuple[list[str], list
     i = 0
     while i < len(tokens):
         tok = tokens[i]
+        if tok == "--":                 # everything after "--" is an input, whatever its name
+            inputs.extend(tokens[i + 1:])
+            break
         if tok == "-" or not tok.startswith("-"):
             inputs.append(tok)
             i += 1
             continue
         name = tok.split("=", 1)[0]
+        if name not in takes_value and os.path.lexists(tok):
+            inputs.append(tok)          # an existing file named like an option: "-dash.csv"
+            i += 1
+            continue
         if name not in takes_value:
             raise UsageError(f"{command}: no such option {name} (see `terrainctl {command} --help`)")
         if name in ("--output", "-o", "--json"):
@@ -71,8 +82,10 @@ def batch_cmd(
     executor: str = typer.Option("local", "--executor", help="local (process pool) | dask"),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (tcp://host:8786), or 'local' for a local cluster."),
     force: bool = typer.Option(False, "--force", help="Re-run logs whose outputs are up to date."),
+    json_out: bool = typer.Option(False, "--json", help="NDJSON (one JSON record per log) even on a terminal; piped output is always NDJSON."),
 ) -> None:
-    """Run a command over many logs in parallel; NDJSON (one line per log) on stdout.
+    """Run a command over many logs in parallel: a table on a terminal, NDJSON (one line per
+    log) when piped or with --json.
 
     Inputs: globs/paths, --manifest FILE, or '-' to read paths from stdin. A failing log is
     reported and the others go on; the exit code is the number of failed logs (capped at 125).
@@ -80,8 +93,8 @@ def batch_cmd(
 
     Example: terrainctl batch fit --model mcr 'logs/*.mcap' -j 4 --out-dir fits --table fits.parquet
     """
-    from ..batch import (FAILED, SKIPPED, collect_inputs, exit_code_for, plan_jobs, run_jobs,
-                         write_table)
+    from ..batch import FAILED, SKIPPED, collect_inputs, exit_code_for, plan_jobs, write_table
+    from ..io.atomic import check_not_input
     from ..batch.plan import COMMANDS
 
     if command not in COMMANDS:
@@ -93,15 +106,70 @@ def batch_cmd(
     found = collect_inputs(patterns, manifest, stdin_lines)
     for pat in found.unmatched:
         info(f"warning: {pat}: matched no file")
+    for why in found.skipped:
+        info(f"warning: {why}")
     if not found.runs:
         raise UsageError("no input logs (give globs/paths, --manifest FILE or '-' for stdin)")
     if table is not None and table.suffix.lower() != ".parquet":
         raise UsageError(f"--table {table}: must end in .parquet")
     jobs = plan_jobs(found.runs, command, passthrough, out_dir)
 
+    inputs = [str(p) for run in found.runs for p in run]
+    if manifest is not None:
+        inputs.append(str(manifest))
+    for out in (table, out_dir):
+        if out is not None:
+            check_not_input(out, f"{'--table' if out is table else '--out-dir'} {out}", inputs)
     # Bound now: a threaded Dask worker in this process swaps sys.stdout while it runs a job.
     stdout = sys.stdout
-    records = []
+    ndjson = json_out or not stdout.isatty()
+    records: list[dict] = []
+    stopped = None
+    with _stopping_signals():
+        try:
+            _run_and_stream(jobs, records, stdout, ndjson, command,
+                            dict(executor=executor, workers=workers, scheduler=scheduler, force=force))
+        except Interrupted as exc:
+            stopped = exc
+    if not ndjson:
+        _print_table(records, command)
+    if table is not None:
+        write_table(records, table)
+    nskip = sum(r["status"] == SKIPPED for r in records)
+    nfail = sum(r["status"] == FAILED for r in records)
+    info(f"batch {command}: {len(records)} log(s), {len(records) - nskip - nfail} ok, "
+         f"{nskip} up to date (skipped), {nfail} failed"
+         + (f"; table {table}" if table is not None else ""))
+    if stopped is not None:
+        info(f"batch {command}: stopped by {stopped} after {len(records)} of {len(jobs)} log(s); "
+             "workers terminated, finished results kept")
+        raise typer.Exit(stopped.exit_code)
+    code = exit_code_for(nfail)
+    if code:
+        raise typer.Exit(code)
+
+
+@contextlib.contextmanager
+def _stopping_signals() -> Iterator[None]:
+    """SIGINT/SIGTERM/SIGHUP stop the batch: the running loop unwinds (workers terminated),
+    what finished is written, and the exit code is 128 + the signal."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def _raise(signum: int, _frame: Any) -> None:
+        raise Interrupted(signum)
+    old = {sig: signal.signal(sig, _raise) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+
+
+def _run_and_stream(jobs: list, records: list[dict], stdout: Any, ndjson: bool, command: str,
+                    run_opts: dict[str, Any]) -> None:
+    from ..batch import FAILED, run_jobs
     show_bar = sys.stderr.isatty()
     progress = task = None
     if show_bar:
@@ -111,35 +179,41 @@ def batch_cmd(
                             TextColumn("{task.fields[failed]} failed"), TimeRemainingColumn(),
                             console=stderr_console(), transient=True,
                             redirect_stdout=False, redirect_stderr=False)
+
+    def say(msg: str) -> None:
+        if progress is not None:
+            progress.console.print(msg, markup=False, highlight=False)
+        else:
+            info(msg)
+    stream = run_jobs(jobs, notify=say, **run_opts)
     try:
-        stream = run_jobs(jobs, executor=executor, workers=workers, scheduler=scheduler, force=force)
         if progress is not None:
             progress.start()
             task = progress.add_task("batch", total=len(jobs), failed=0)
         nfail = 0
         for rec in stream:
             records.append(rec)
-            stdout.write(json.dumps(to_jsonable(rec), allow_nan=False) + "\n")
-            stdout.flush()
+            if ndjson:
+                stdout.write(json.dumps(to_jsonable(rec), allow_nan=False) + "\n")
+                stdout.flush()
             if rec["status"] == FAILED:
                 nfail += 1
-                msg = f"{rec['log']}: failed (exit {rec['exit_code']}): {rec['error']}"
-                if progress is not None:
-                    progress.console.print(msg)
-                else:
-                    info(msg)
+                say(f"{rec['log']}: failed (exit {rec['exit_code']}): {rec['error']}")
             if progress is not None:
                 progress.update(task, advance=1, failed=nfail)
     finally:
+        if hasattr(stream, "close"):
+            stream.close()          # an interrupted pool terminates its workers here
         if progress is not None:
             progress.stop()
-    if table is not None:
-        write_table(records, table)
-    nskip = sum(r["status"] == SKIPPED for r in records)
-    nfail = sum(r["status"] == FAILED for r in records)
-    info(f"batch {command}: {len(records)} log(s), {len(records) - nskip - nfail} ok, "
-         f"{nskip} up to date (skipped), {nfail} failed"
-         + (f"; table {table}" if table is not None else ""))
-    code = exit_code_for(nfail)
-    if code:
-        raise typer.Exit(code)
+
+
+def _print_table(records: list[dict], command: str) -> None:
+    """On a terminal: one line per log (NDJSON is for pipes and --json)."""
+    from .common import make_table, stdout_console
+    t = make_table("log", "status", "exit", "time (s)", "output / error", title=f"batch {command}")
+    for rec in sorted(records, key=lambda r: r["log"]):
+        detail = rec["error"] if rec["status"] == "failed" else (rec.get("output") or "")
+        t.add_row(rec["log"], rec["status"], str(rec["exit_code"]),
+                  f"{rec.get('duration_s') or 0.0:.2f}", detail or "")
+    stdout_console().print(t)

@@ -8,6 +8,7 @@ import json
 import math
 import os
 import signal
+import stat
 import sys
 import threading
 import warnings
@@ -17,7 +18,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 import typer
 
-from ..errors import EXIT_INPUT, EXIT_INTERNAL, Interrupted, OutputError, TerrainctlError
+from ..errors import EXIT_INPUT, EXIT_INTERNAL, InputError, Interrupted, OutputError, TerrainctlError
 
 
 # Keyword parameters of the commands that name input files/folders and outputs: every output
@@ -55,24 +56,52 @@ def _paths(value: Any) -> list[Any]:
 
 
 def _check_outputs(kwargs: dict[str, Any]) -> list[Any]:
-    """The command's input paths; refuses an output that resolves to one of them."""
-    from ..io.atomic import check_not_input
+    """The command's input paths; refuses, before any work, an output that resolves to one
+    of them, a file output at a folder and a folder output at a file."""
     inputs = [p for name in INPUT_PARAMS for p in _paths(kwargs.get(name))]
+    for p in inputs:
+        _refuse_special_file(p)
     for name in OUTPUT_PARAMS:
         for out in _paths(kwargs.get(name)):
             if str(out) == "-":
                 continue
-            label = f"--{name.replace('_', '-')} {out}"
-            check_not_input(out, label, inputs)
-            if name in FOLDER_OUTPUTS and (out.exists() or out.is_symlink()) and not out.is_dir():
-                raise OutputError(f"{label}: exists and is not a folder")
+            try:
+                _check_output(name, out, inputs, kwargs)
+            except OSError as exc:
+                raise OutputError(f"cannot write {out}: {exc.strerror or exc}") from None
     return inputs
 
 
+def _refuse_special_file(path: Any) -> None:
+    """A FIFO would block the read forever and /dev/zero never ends: inputs are regular files
+    or folders (a ROS 2 bag)."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return                      # missing: the reader says so in its own words
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        kind = "a FIFO" if stat.S_ISFIFO(mode) else "a device" if stat.S_ISCHR(mode) or \
+            stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode) else "a special file"
+        raise InputError(f"{path}: is {kind}, not a regular file; refusing to read it")
+
+
+def _check_output(name: str, out: Any, inputs: list[Any], kwargs: dict[str, Any]) -> None:
+    from ..io.atomic import check_not_input
+    label = f"--{name.replace('_', '-')} {out}"
+    check_not_input(out, label, inputs)
+    if name in FOLDER_OUTPUTS:
+        if (out.exists() or out.is_symlink()) and not out.is_dir():
+            raise OutputError(f"{label}: exists and is not a folder")
+    elif out.is_dir() and kwargs.get("fmt") != "ros2":
+        raise OutputError(f"{label}: is a folder; give a file name "
+                          "(an output never replaces a folder)")
+
+
 @contextlib.contextmanager
-def _terminating_signals() -> Iterator[None]:
+def _terminating_signals() -> Iterator[bool]:
     """SIGTERM/SIGHUP raise Interrupted (so temporaries are removed on the way out), unless
-    someone (a batch) already handles them; the previous handlers come back afterwards."""
+    someone (a batch) already handles them; the previous handlers come back afterwards.
+    Yields whether this call installed them (then this command owns the exit code)."""
     installed = {}
     if threading.current_thread() is threading.main_thread():
         def _raise(signum: int, _frame: Any) -> None:
@@ -81,7 +110,7 @@ def _terminating_signals() -> Iterator[None]:
             if sig is not None and signal.getsignal(sig) == signal.SIG_DFL:
                 installed[sig] = signal.signal(sig, _raise)
     try:
-        yield
+        yield bool(installed)
     finally:
         for sig, old in installed.items():
             signal.signal(sig, old)
@@ -111,10 +140,11 @@ def handle_errors(fn: Callable) -> Callable:
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         json_mode = bool(kwargs.get("json_out"))
+        owner = [False]
         try:
             from ..io.atomic import protect_inputs
             from ..io.damage import strict_reading
-            with _terminating_signals(), _warnings_as_lines(), \
+            with _terminating_signals() as owner[0], _warnings_as_lines(), \
                     np.errstate(over="ignore", under="ignore", invalid="ignore", divide="ignore"):
                 inputs = _check_outputs(kwargs)
                 with protect_inputs(inputs), strict_reading(bool(kwargs.get("strict"))):
@@ -122,7 +152,7 @@ def handle_errors(fn: Callable) -> Callable:
         except typer.Exit:
             raise
         except Interrupted as exc:
-            if exc.signum == signal.SIGINT or threading.current_thread() is not threading.main_thread():
+            if not owner[0]:
                 raise   # a batch running this command in-process stops as a whole
             fail(f"terminated by {exc}", exc.exit_code, json_mode, "interrupted")
         except TerrainctlError as exc:

@@ -56,7 +56,11 @@ def test_resume_skips_up_to_date_outputs(small_logs, tmp_path):
     args = ["batch", "info", *map(str, small_logs), "--out-dir", str(out), "-j", "1"]
     first = _ndjson(runner.invoke(app, args).stdout)
     assert {r["status"] for r in first} == {"ok"}
-    assert sorted(p.name for p in out.iterdir()) == [f"log{i:02d}.info.json" for i in range(4)]
+    # Each result has its resume key beside it, hidden (issue 13 item 3).
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == \
+        [f"log{i:02d}.info.json" for i in range(4)]
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == \
+        [f".log{i:02d}.info.key" for i in range(4)]
     second = _ndjson(runner.invoke(app, args).stdout)
     assert {r["status"] for r in second} == {"skipped"}
     # A skipped log still reports its earlier result, so the table stays complete.
