@@ -61,9 +61,12 @@ def _worker_main(conn: Connection) -> None:
         _pool_worker_init()
         while True:
             try:
-                job, force = conn.recv()
+                msg = conn.recv()
             except (EOFError, OSError):
                 return
+            if msg is None:         # the parent's "no more jobs"
+                return
+            job, force = msg
             conn.send(run_job(job, force))
     except Interrupted as exc:
         os._exit(exc.exit_code)
@@ -78,8 +81,11 @@ class _Worker:
         self.job: Job | None = None
 
     def close(self, terminate: bool) -> None:
-        """Closing the pipe ends an idle worker; ``terminate`` also stops a running job."""
-        with contextlib.suppress(OSError):
+        """An idle worker is told to end (forked siblings hold copies of the pipe, so closing
+        it is no EOF); ``terminate`` also stops a running job."""
+        with contextlib.suppress(OSError, ValueError):
+            if not terminate and self.job is None:
+                self.conn.send(None)
             self.conn.close()
         if terminate and self.process.is_alive():
             self.process.terminate()

@@ -3,8 +3,12 @@
 Layout: {"schema": "terrainctl.classifier", "version": 1, "method": ..., "labels": [...],
 "features": {feature definition}, "tunables": {...}, "provenance": {...}, "params": {estimator
 parameters as lists of numbers}, "sha256": ...}. The checksum is the SHA-256 of the canonical
-JSON (sorted keys, no spaces) of everything but the checksum itself, so an edited or truncated
-file is refused instead of silently classifying with altered numbers.
+JSON (sorted keys, no spaces) of everything but the checksum itself, so a damaged or truncated
+file is refused instead of silently classifying with altered numbers. The checksum detects
+accidents, not tampering: anyone can recompute it. What keeps an edited file from doing harm is
+the full schema check (classify/modelschema.py: types, shapes, ranges, sizes, method and
+estimator agreeing), the byte and nesting limits applied before parsing (io/jsondoc.py), and
+that a model file is plain data, never code.
 """
 
 from __future__ import annotations
@@ -45,7 +49,7 @@ def validate_doc(doc: Any, where: str) -> dict[str, Any]:
         raise ModelFileError(f"{where}: not a terrainctl classifier model (not a JSON object)")
     if doc.get("schema") != SCHEMA:
         raise ModelFileError(f"{where}: not a terrainctl classifier model (schema {doc.get('schema')!r})")
-    if doc.get("version") != VERSION:
+    if doc.get("version") != VERSION or type(doc.get("version")) is not int:
         raise ModelFileError(f"{where}: unsupported model version {doc.get('version')!r} (this terrainctl reads {VERSION})")
     missing = [k for k in REQUIRED if k not in doc]
     if missing:
@@ -58,6 +62,8 @@ def validate_doc(doc: Any, where: str) -> dict[str, Any]:
         raise ModelFileError(f"{where}: model content is not plain JSON data ({exc})") from None
     if digest != doc["sha256"]:
         raise ModelFileError(f"{where}: checksum mismatch: the model file was modified or damaged")
+    from .modelschema import validate_classifier   # pydantic: loaded only to read a model
+    validate_classifier(doc, where)
     if not isinstance(doc["labels"], list) or not all(isinstance(x, str) for x in doc["labels"]):
         raise ModelFileError(f"{where}: labels must be a list of strings")
     for key in ("features", "tunables", "provenance", "params"):
@@ -67,15 +73,6 @@ def validate_doc(doc: Any, where: str) -> dict[str, Any]:
 
 
 def load_model_doc(path: str | Path) -> dict[str, Any]:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ModelFileError(f"{p}: cannot read model file ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise ModelFileError(f"{p}: not a text (JSON) model file") from None
-    try:
-        doc = json.loads(text)
-    except ValueError as exc:
-        raise ModelFileError(f"{p}: not valid JSON ({exc})") from None
-    return validate_doc(doc, str(p))
+    from ..io.jsondoc import read_json_document
+    doc = read_json_document(path, "model file", ModelFileError)
+    return validate_doc(doc, str(path))

@@ -20,7 +20,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from ..errors import InputError, ModelFileError, NotEnoughDataError
+from ..errors import ModelFileError, NotEnoughDataError
 from .linearized import theta_m_of
 
 CALIBRATION_FORMAT = "terrainctl-drawbar-calibration"
@@ -132,15 +132,10 @@ def save_calibration(cal: DrawbarCalibration, path: str | Path) -> None:
 
 def load_calibration(path: str | Path) -> DrawbarCalibration:
     """Read and validate a calibration file (format, version, finite K, checksum)."""
+    from ..io.jsondoc import read_json_document
+    from .calibschema import validate_calibration
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read calibration ({exc.strerror or exc})") from None
-    try:
-        doc = json.loads(text)
-    except ValueError as exc:
-        raise ModelFileError(f"{p}: not a JSON calibration file ({exc})") from None
+    doc = read_json_document(p, "calibration file", ModelFileError, max_bytes=16 << 20)
     if not isinstance(doc, dict) or doc.get("format") != CALIBRATION_FORMAT:
         raise ModelFileError(f"{p}: not a drawbar calibration (format must be {CALIBRATION_FORMAT!r})")
     if doc.get("version") != CALIBRATION_VERSION:
@@ -153,6 +148,7 @@ def load_calibration(path: str | Path) -> DrawbarCalibration:
         raise ModelFileError(f"{p}: calibration holds non-finite numbers") from None
     if doc.get("sha256") != expected:
         raise ModelFileError(f"{p}: calibration checksum mismatch (file edited or corrupted)")
+    validate_calibration(doc, str(p))
     try:
         vals = {k: float(doc[k]) for k in ("k1", "k2", "k3", "wheel_radius", "wheel_width", "residual_sd")}
         n = int(doc["n_samples"])

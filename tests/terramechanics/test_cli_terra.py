@@ -112,7 +112,8 @@ def test_drawbar_calibrate_then_apply_and_tamper(logs, tmp_path):
     res = invoke("fit", b, "--model", "drawbar", "--calibration", cal, "--json")
     assert res.exit_code == 3
     assert "checksum" in res.stderr
-    assert res.stdout == ""
+    # --json: the error as a JSON object on stdout as well (issue 13 item 11)
+    assert json.loads(res.stdout)["exit_code"] == 3
 
 
 def test_missing_channel_and_geometry_errors(tmp_path):
