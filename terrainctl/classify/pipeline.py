@@ -171,6 +171,7 @@ class TrainedModel:
         if feats.n == 0:
             return [], np.zeros((0, len(self.labels)))
         est = self.estimator
+        _check_width(est, feats)
         labels = est.predict(feats.X)
         scores = est.scores(feats.X)
         p_stay = self.tunables.get("smooth")
@@ -529,3 +530,17 @@ def tune_vibration(feats: Sequence[SegmentFeatures], opts: TrainOptions,
     return best[1], {"objective": f"every returned label >= {min_confidence:.0%} confidence (equal priors), "
                                   "then highest accuracy; leave-one-run-out",
                      "best": best[2], "n_candidates": len(results)}
+
+
+def _check_width(est: Any, feats: SegmentFeatures) -> None:
+    """A log whose features do not have the model's width (another sample rate, other
+    channels) is an input the model cannot take: one clear line, not a numpy error."""
+    ref = getattr(est, "columns_", None) if hasattr(est, "curve_idx_") else None
+    if ref is None:
+        ref = getattr(est, "mean_", getattr(est, "mu_", None))
+    want = None if ref is None else len(ref)
+    got = feats.X.shape[1] if feats.X.ndim == 2 else None
+    if want is not None and got != want:
+        from ..errors import InputError
+        raise InputError(f"{feats.run or 'log'}: gives {got} features per segment, the model takes "
+                         f"{want} (another sample rate or channel set than the training logs?)")

@@ -61,3 +61,10 @@ def keep_folder(tmp_path: Path) -> Path:
     d.mkdir()
     (d / "notes.txt").write_text("keep\n")
     return d
+
+
+@pytest.fixture(scope="session")
+def fuzz_bases(tmp_path_factory) -> dict[str, Path]:
+    """Small real files of every format and model files of every method (see fuzz.py)."""
+    from .fuzz import make_bases
+    return make_bases(tmp_path_factory.mktemp("bases"))
