@@ -182,6 +182,29 @@ def handle_errors(fn: Callable) -> Callable:
     return wrapper
 
 
+def run_app(app: Any, args: list[str] | None = None) -> None:
+    """The console entry point: as ``app()``, but a usage error caught by the option parser
+    (before any command runs) also prints the JSON error object when ``--json`` was given."""
+    import typer.main
+    argv = sys.argv[1:] if args is None else list(args)
+    command = typer.main.get_command(app)
+    try:
+        rv = command.main(argv, prog_name="terrainctl", standalone_mode=False)
+    except Exception as exc:  # noqa: BLE001 - click's own errors, duck-typed (Typer vendors click)
+        if type(exc).__name__ == "Abort":          # Ctrl-D at a prompt
+            typer.echo("Aborted!", err=True)
+            sys.exit(1)
+        if not (hasattr(exc, "show") and isinstance(getattr(exc, "exit_code", None), int)):
+            raise
+        exc.show()
+        if "--json" in argv:
+            kind = "usage" if exc.exit_code == 2 else ERROR_KINDS.get(exc.exit_code, "error")
+            sys.stdout.write(json.dumps({"error": _printable(exc.format_message()),
+                                         "exit_code": exc.exit_code, "kind": kind}) + "\n")
+        sys.exit(exc.exit_code)
+    sys.exit(rv if isinstance(rv, int) else 0)
+
+
 def to_jsonable(obj: Any) -> Any:
     """Plain JSON types; NaN/inf become null so the output is strict JSON."""
     if hasattr(obj, "to_dict") and callable(obj.to_dict):

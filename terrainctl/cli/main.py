@@ -37,4 +37,5 @@ def _root(
 
 
 def run() -> None:
-    app()
+    from .common import run_app
+    run_app(app)

@@ -293,7 +293,12 @@ def _open_rosbags(path: Path, fmt: str, msg_types: dict) -> _Source:
             warnings.append(f"{path.name}: topic {c.topic}: definition of {msgtype} does not "
                             f"parse ({_first_line(exc)}); skipped")
             continue
-        conns.append(_Conn(topic=c.topic, msgtype=msgtype, count=int(c.msgcount),
+        try:
+            count = int(c.msgcount)
+        except (TypeError, ValueError):
+            raise InputError(f"{path.name}: damaged bag metadata (message count "
+                             f"{str(c.msgcount)[:40]!r} of {c.topic})") from None
+        conns.append(_Conn(topic=c.topic, msgtype=msgtype, count=count,
                            kind="ros1" if ros1 else "cdr", typename=msgtype, store=sb.store,
                            handle=c))
     try:

@@ -131,6 +131,9 @@ def fit_mcr_exponential(omega: np.ndarray, current: np.ndarray,
     if wmax <= 0:
         raise NotEnoughDataError("no turning in the MCR samples (all rates are zero)")
     lo, hi = np.log(max(wmax * 1e-3, 1e-4)), np.log(min(wmax * 50.0, 100.0))
+    if not lo < hi:   # |w| beyond 1e5 rad/s: damaged data, no K range to search
+        raise NotEnoughDataError(f"turn rates up to {wmax:.3g} rad/s: no plausible MCR curve "
+                                 "(damaged gyro data?)")
     # locate K on a regular subsample (hours of 100 Hz data hold far more samples than the
     # three parameters need), then polish on all samples below
     stride = max(1, w.size // SEARCH_SAMPLES)

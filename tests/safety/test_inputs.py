@@ -241,3 +241,19 @@ def test_ci_run_announces_the_chromium_install():
     assert echo < block.index("apt-get update") and "chromium" in block[echo:block.index("\n", echo)]
     readme = (ROOT / "README.md").read_text()
     assert "system-wide" in readme and "chromium" in readme
+
+
+def test_json_mode_parser_errors_are_json_too(capsys, robot_csv):
+    """Errors the option parser finds before a command runs (`--bogus`, a missing option)."""
+    from terrainctl.cli.common import run_app
+    from terrainctl.cli.main import app
+    for args in (["info", str(robot_csv), "--json", "--bogus"], ["fit", str(robot_csv), "--json"]):
+        with pytest.raises(SystemExit) as stop:
+            run_app(app, args)
+        assert stop.value.code == 2
+        out, err = capsys.readouterr()
+        doc = json.loads(out)
+        assert doc["exit_code"] == 2 and doc["kind"] == "usage" and doc["error"] in err
+    with pytest.raises(SystemExit) as stop:
+        run_app(app, ["info", str(robot_csv), "--bogus"])
+    assert stop.value.code == 2 and capsys.readouterr().out == ""
