@@ -235,8 +235,9 @@ def resume_key(job: Job) -> str | None:
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
-def is_up_to_date(job: Job) -> bool:
-    """The outputs exist and their stored resume key is this job's key."""
+def is_up_to_date(job: Job, key: str | None = None) -> bool:
+    """The outputs exist and their stored resume key is this job's key (``key``: already
+    computed by the caller)."""
     if job.result_file is None or job.key_file is None:
         return False
     outs = [job.result_file] + ([job.output] if job.output and job.output != job.result_file else [])
@@ -247,5 +248,5 @@ def is_up_to_date(job: Job) -> bool:
             stored = f.read().strip()
     except (OSError, UnicodeDecodeError):
         return False
-    key = resume_key(job)
+    key = resume_key(job) if key is None else key
     return key is not None and stored == key

@@ -67,10 +67,11 @@ def base_record(job: Job) -> dict[str, Any]:
 def run_job(job: Job, force: bool = False) -> dict[str, Any]:
     """Run ``job`` and return its record (never raises for a failing log)."""
     rec = base_record(job)
-    if not force and is_up_to_date(job):
+    # The key is taken before the run: an input changing meanwhile makes the stored key stale.
+    key = resume_key(job) if job.key_file is not None else None
+    if not force and key is not None and is_up_to_date(job, key):
         rec.update(status=SKIPPED, exit_code=0, result=_load_previous(job))
         return rec
-    key = resume_key(job) if job.key_file is not None else None   # before: inputs may change
     if job.key_file is not None:
         with contextlib.suppress(FileNotFoundError):
             os.remove(job.key_file)     # an output being redone is not up to date meanwhile

@@ -120,15 +120,29 @@ def remove_stale_temporaries(target: Path) -> list[Path]:
         entries = list(os.scandir(target.parent))
     except OSError:
         return removed
+    legacy = re.compile(re.escape(f".{target.name}.") + r"[A-Za-z0-9_]{8}$")
     for entry in entries:
-        if not entry.name.startswith(head):
-            continue
-        m = _TMP_RE.search(entry.name)
-        if m is None or not entry.is_dir(follow_symlinks=False) or _pid_alive(int(m.group(1))):
-            continue
-        shutil.rmtree(entry.path, ignore_errors=True)
-        removed.append(Path(entry.path))
+        if entry.name.startswith(head):
+            m = _TMP_RE.search(entry.name)
+            stale = m is not None and not _pid_alive(int(m.group(1)))
+        else:
+            stale = legacy.match(entry.name) is not None and _legacy_stale(entry)
+        if stale and entry.is_dir(follow_symlinks=False):
+            shutil.rmtree(entry.path, ignore_errors=True)
+            removed.append(Path(entry.path))
     return removed
+
+
+def _legacy_stale(entry: os.DirEntry) -> bool:
+    """A temporary of earlier terrainctl versions (``.NAME.XXXXXXXX/part*``, no PID in its name):
+    stale when it holds only ``part*`` entries and nothing touched it for an hour."""
+    import time
+    try:
+        names = os.listdir(entry.path)
+        age = time.time() - entry.stat(follow_symlinks=False).st_mtime
+    except OSError:
+        return False
+    return bool(names) and all(n.startswith("part") for n in names) and age > 3600
 
 
 def _environment_error(target: Path, exc: OSError) -> OutputError:

@@ -203,8 +203,16 @@ def test_stale_temporaries_of_the_same_target_are_removed(robot_csv, tmp_path):
     alive.mkdir()
     other = tmp_path / f".other.csv~tctmp-{dead}-abcd1234"           # another target: kept
     other.mkdir()
+    legacy = tmp_path / ".out.csv.k3j_x9q1"        # the earlier naming, an hour old: removed
+    legacy.mkdir()
+    (legacy / "part.csv").write_text("half")
+    os.utime(legacy, (time.time() - 7200, time.time() - 7200))
+    young = tmp_path / ".out.csv.abcdefgh"          # the earlier naming, fresh: kept
+    young.mkdir()
+    (young / "part.csv").write_text("half")
     assert run("export", robot_csv, "-o", out).exit_code == 0
     assert not stale.exists() and alive.exists() and other.exists()
+    assert not legacy.exists() and young.exists()
     assert remove_stale_temporaries(tmp_path / "other.csv") == [other]
 
 
