@@ -14,7 +14,7 @@ import threading
 import time
 from typing import Any
 
-from .plan import Job, is_up_to_date
+from .plan import Job, is_up_to_date, resume_key
 
 OK = "ok"
 FAILED = "failed"
@@ -67,9 +67,14 @@ def base_record(job: Job) -> dict[str, Any]:
 def run_job(job: Job, force: bool = False) -> dict[str, Any]:
     """Run ``job`` and return its record (never raises for a failing log)."""
     rec = base_record(job)
-    if not force and is_up_to_date(job):
+    # The key is taken before the run: an input changing meanwhile makes the stored key stale.
+    key = resume_key(job) if job.key_file is not None else None
+    if not force and key is not None and is_up_to_date(job, key):
         rec.update(status=SKIPPED, exit_code=0, result=_load_previous(job))
         return rec
+    if job.key_file is not None:
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(job.key_file)     # an output being redone is not up to date meanwhile
     cmd = _command()
     t0 = time.perf_counter()
     out, err = io.StringIO(), io.StringIO()
@@ -96,8 +101,14 @@ def run_job(job: Job, force: bool = False) -> dict[str, Any]:
         return rec
     rec.update(status=OK, result=result)
     if job.result_file is not None:
+        from ..errors import TerrainctlError
         from ..io.atomic import write_text_atomic
-        write_text_atomic(job.result_file, text if text.endswith("\n") else text + "\n")
+        try:
+            write_text_atomic(job.result_file, text if text.endswith("\n") else text + "\n")
+            if key is not None:
+                write_text_atomic(job.key_file, key + "\n")
+        except TerrainctlError as exc:
+            rec.update(status=FAILED, exit_code=exc.exit_code, error=str(exc))
     return rec
 
 
