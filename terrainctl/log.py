@@ -8,10 +8,12 @@ without extrapolating past a channel's span and without interpolating across gap
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Iterable
+from typing import TYPE_CHECKING, Any, Iterable
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:  # pandas is imported when a table is built (start-up time of the CLI)
+    import pandas as pd
 
 from .channels import CHANNELS
 from .errors import ChannelMissingError, NotEnoughDataError
@@ -35,17 +37,18 @@ class Channel:
 
     @property
     def rate_hz(self) -> float:
+        """Nominal rate: samples over the span. Not 1 / median step, which a sensor that
+        delivers in bursts (IMU messages in pairs 0.4 ms apart) turns into a much higher rate."""
         if self.t.size < 2:
             return float("nan")
-        dt = np.diff(self.t)
-        med = float(np.median(dt))
-        return 1.0 / med if med > 0 else float("nan")
+        span = float(self.t[-1] - self.t[0])
+        return (self.t.size - 1) / span if span > 0 else float("nan")
 
     def gap_threshold(self) -> float:
-        """A step longer than this is a gap: 5 median periods (tolerates jitter and bursts)."""
+        """A step longer than this is a gap: 5 nominal periods (tolerates jitter and bursts)."""
         if self.t.size < 2:
             return float("inf")
-        return 5.0 * float(np.median(np.diff(self.t)))
+        return 5.0 * float(self.t[-1] - self.t[0]) / (self.t.size - 1)
 
     def gaps(self) -> list[tuple[float, float]]:
         if self.t.size < 2:
@@ -60,11 +63,14 @@ class TopicInfo:
     topic: str
     type: str
     count: int
-    rate_hz: float
+    rate_hz: float                  # messages over the topic's span (nominal rate)
+    encoding: str = ""              # message encoding / serialization format
+    reason: str = ""                # why it is not decoded ("" = decodable)
 
     def to_dict(self) -> dict[str, Any]:
         return {"topic": self.topic, "type": self.type, "count": self.count,
-                "rate_hz": _finite_or_none(self.rate_hz)}
+                "rate_hz": _finite_or_none(self.rate_hz), "encoding": self.encoding,
+                "decoded": not self.reason, "reason": self.reason}
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -133,6 +139,7 @@ class Log:
         required channel covers (no extrapolation); a value that would be interpolated across a
         gap of its channel is NaN. Optional channels that are absent are omitted.
         """
+        import pandas as pd
         names = list(names)
         self.require(*names)
         opt = [n for n in optional if n in self.channels and n not in names]
@@ -159,6 +166,7 @@ class Log:
         return pd.DataFrame(out)
 
     def series(self, name: str) -> pd.Series:
+        import pandas as pd
         c = self[name]
         return pd.Series(c.v, index=pd.Index(c.t, name="t"), name=name)
 

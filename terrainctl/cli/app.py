@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import typer
 
+from .lazy import LazyGroup
+
 app = typer.Typer(
+    cls=LazyGroup,
     name="terrainctl",
     help="Turn ground-robot logs into physical knowledge of the terrain under the wheels.",
     no_args_is_help=True,

@@ -9,10 +9,9 @@ from typing import Optional
 import typer
 
 from ..errors import UsageError
-from ..io import load_log
-from ..io.atomic import atomic_path
 from .app import app
 from .common import MSG_DIR_OPT, PROFILE_OPT, handle_errors, info
+from .info import STRICT_OPT
 
 
 @app.command("export")
@@ -24,9 +23,12 @@ def export_cmd(
     rate: Optional[float] = typer.Option(None, "--rate", help="Resample on a uniform grid at this rate (Hz); default: stamps of the fastest channel."),
     profile: Optional[str] = PROFILE_OPT,
     msg_dir: Optional[Path] = MSG_DIR_OPT,
+    strict: bool = STRICT_OPT,
 ) -> None:
     """Write the channels aligned on one time base (no extrapolation, gaps left as NaN)."""
-    log = load_log(logs, profile, msg_dir)
+    from ..io import load_log
+    from ..io.atomic import atomic_path
+    log = load_log(logs, profile, msg_dir, strict=strict)
     names = [c.strip() for c in channels.split(",") if c.strip()] if channels else \
         sorted(n for n, c in log.channels.items() if not c.is_label)
     labels = [n for n in names if log.channels.get(n) is not None and log.channels[n].is_label]

@@ -7,12 +7,11 @@ from typing import Optional
 
 import typer
 
-from ..io import load_log
-from ..io.profiles import builtin_profiles
-from ..io.summary import summarize
 from .app import app
 from .common import (JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_errors, make_table,
                      stdout_console)
+
+STRICT_OPT = typer.Option(False, "--strict", help="Refuse a damaged bag/MCAP (bad chunk CRC, truncation; exit 3) instead of reading what is intact.")
 
 
 @app.command("info")
@@ -22,9 +21,12 @@ def info_cmd(
     profile: Optional[str] = PROFILE_OPT,
     msg_dir: Optional[Path] = MSG_DIR_OPT,
     json_out: bool = JSON_OPT,
+    strict: bool = STRICT_OPT,
 ) -> None:
     """Format, duration, topics, mapped channels (unit, count, rate, span, NaNs), time base, warnings."""
-    log = load_log(logs, profile, msg_dir)
+    from ..io import load_log
+    from ..io.summary import summarize
+    log = load_log(logs, profile, msg_dir, strict=strict)
     s = summarize(log)
     if json_out:
         emit_json(s)
@@ -34,9 +36,10 @@ def info_cmd(
     con.print(f"format {s['format']}  duration {s['duration_s']:.3f} s  time base {s['time_base']}"
               f"  profile {s['profile']}")
     if s["topics"]:
-        tt = make_table("topic", "type", "count", "rate Hz", title="topics")
+        tt = make_table("topic", "type", "encoding", "count", "rate Hz", "decoded", title="topics")
         for t in s["topics"]:
-            tt.add_row(t["topic"], t["type"], str(t["count"]), _fmt(t["rate_hz"]))
+            tt.add_row(t["topic"], t["type"], t["encoding"], str(t["count"]), _fmt(t["rate_hz"]),
+                       "yes" if t["decoded"] else f"no: {t['reason']}")
         con.print(tt)
     ct = make_table("channel", "unit", "n", "rate Hz", "start s", "end s", "NaN", "source", title="channels")
     for name, c in s["channels"].items():
@@ -55,6 +58,7 @@ def _fmt(x: float | None) -> str:
 @handle_errors
 def profiles_cmd(json_out: bool = JSON_OPT) -> None:
     """List the built-in profiles (use one with --profile NAME, or give a TOML file)."""
+    from ..io.profiles import builtin_profiles
     profs = builtin_profiles()
     if json_out:
         emit_json([{"name": p.name, "kind": p.kind, "description": p.description,

@@ -1,25 +1,17 @@
-"""Entry point: registers every command module on the app."""
+"""Entry point. Command modules are imported when their command runs (cli/lazy.py), so
+`terrainctl --version`, `--help` and `info` do not pay for numpy/scipy/scikit-learn/matplotlib
+imports they do not use. ``from terrainctl.cli.main import app`` (tests, batch) still gives the
+app with every command registered."""
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Any, Optional
 
 import typer
 
 from .. import __version__
-from .app import app
-
-# Command modules register themselves on import (order = order in --help).
-from . import info as _info  # noqa: F401,E402
-from . import export as _export  # noqa: F401,E402
-from . import fit as _fit  # noqa: F401,E402
-from . import simulate_testbed as _simulate_testbed  # noqa: F401,E402
-from . import classify as _classify  # noqa: F401,E402
-from . import simulate_vibration as _simulate_vibration  # noqa: F401,E402
-from . import simulate_robot as _simulate_robot  # noqa: F401,E402
-from . import report as _report  # noqa: F401,E402
-from . import batch as _batch  # noqa: F401,E402
-from . import diagnose as _diagnose  # noqa: F401,E402
+from .app import app as _app
+from .lazy import import_all
 
 
 def _version(value: bool) -> None:
@@ -28,7 +20,7 @@ def _version(value: bool) -> None:
         raise typer.Exit(0)
 
 
-@app.callback()
+@_app.callback()
 def _root(
     version: Optional[bool] = typer.Option(None, "--version", callback=_version, is_eager=True,
                                            help="Print the version and exit."),
@@ -36,5 +28,13 @@ def _root(
     """Turn ground-robot logs into physical knowledge of the terrain under the wheels."""
 
 
+def __getattr__(name: str) -> Any:
+    # PEP 562: `app` for importers that walk every command (tests, batch).
+    if name == "app":
+        import_all()
+        return _app
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def run() -> None:
-    app()
+    _app()

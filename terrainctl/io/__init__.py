@@ -22,6 +22,8 @@ WRITE_FORMATS = ("csv", "mcap", "mcap-json", "bag", "ros2")
 
 def sidecar_path(log_path: str | Path) -> Path:
     p = Path(log_path)
+    if not p.name:  # "." or "..": a bag folder named by its path
+        p = p.resolve()
     return p.with_name(p.name + SIDECAR_SUFFIX)
 
 
@@ -59,8 +61,9 @@ def resolve_profile(profile: str | Profile | None) -> Profile | None:
 
 
 def load_log(paths: list[str | Path], profile: str | Profile | None = None,
-             msg_dir: str | Path | None = None) -> Log:
-    """All ``paths`` as one run."""
+             msg_dir: str | Path | None = None, strict: bool = False) -> Log:
+    """All ``paths`` as one run. ``strict``: refuse damaged bags/MCAP (bad chunk CRC,
+    truncation) instead of reading what is intact."""
     if not paths:
         raise UsageError("no input log given")
     ps = [Path(p) for p in paths]
@@ -76,7 +79,7 @@ def load_log(paths: list[str | Path], profile: str | Profile | None = None,
                          + ", ".join(str(p) for p in ps))
     else:
         from .ros import read_ros_run
-        log = read_ros_run(ps, fmts, prof, msg_dir=msg_dir)
+        log = read_ros_run(ps, fmts, prof, msg_dir=msg_dir, strict=strict)
     log.meta.setdefault("profile", prof.name if prof else log.meta.get("profile", ""))
     if prof is not None and prof.geometry:
         log.meta.setdefault("geometry", dict(prof.geometry))

@@ -21,10 +21,7 @@ def detect_format(path: str | Path) -> str:
     if p.is_dir():
         if (p / "metadata.yaml").is_file():
             return ROS2_BAG
-        storage = sorted(list(p.glob("*.db3")) + list(p.glob("*.mcap")))
-        if storage:
-            raise InputError(f"{p}: ROS 2 bag folder without metadata.yaml")
-        raise InputError(f"{p}: a folder that is not a ROS 2 bag (no metadata.yaml)")
+        raise InputError(_folder_message(p))
     try:
         with p.open("rb") as f:
             head = f.read(4096)
@@ -41,6 +38,23 @@ def detect_format(path: str | Path) -> str:
     if _looks_like_text_table(head):
         return CSV
     raise InputError(f"{p}: unrecognised format (not MCAP, ROS 1 bag, ROS 2 bag or CSV)")
+
+
+LOG_SUFFIXES = (".mcap", ".bag", ".db3", ".csv", ".tsv")
+
+
+def _folder_message(p: Path) -> str:
+    """Why a folder without metadata.yaml is not read, and what to give instead."""
+    name = str(p) if p.name else str(p.resolve())
+    logs = sorted(f for f in p.iterdir() if f.is_file() and f.suffix.lower() in LOG_SUFFIXES)
+    sub = sorted(d for d in p.iterdir() if d.is_dir() and (d / "metadata.yaml").is_file())
+    if not logs and not sub:
+        return f"{name}: a folder that is not a ROS 2 bag (no metadata.yaml) and holds no logs"
+    kinds = sorted({f.suffix.lower() for f in logs})
+    globs = " ".join(f"{name}/*{k}" for k in kinds) + (f" {name}/*/" if sub else "")
+    n = len(logs) + len(sub)
+    return (f"{name}: a folder of {n} log(s), not a ROS 2 bag (no metadata.yaml): give the files "
+            f"({globs}) as one run, or run each on its own with `terrainctl batch`")
 
 
 def _looks_like_text_table(head: bytes) -> bool:

@@ -257,6 +257,15 @@ class Selection:
     path: FieldPath
 
 
+_COMMAND_TOPIC = re.compile(r"(^|[/_])(cmd|command|commands|teleop)([/_]|$)|cmd_vel")
+
+
+def is_command_topic(topic: str) -> bool:
+    """A topic that carries commands (cmd_vel, .../cmd, teleop/...): only those map to cmd_*
+    channels by type, since drivers publish *measured* velocity as TwistStamped too."""
+    return bool(_COMMAND_TOPIC.search(topic.lower()))
+
+
 def select_mappings(maps: Sequence[Any], topics: dict[str, tuple[str, int]]
                     ) -> tuple[list[Selection], list[str]]:
     """Candidate (mapping, topic, path) triples for ``topics`` (name -> (type, count)), in
@@ -272,7 +281,8 @@ def select_mappings(maps: Sequence[Any], topics: dict[str, tuple[str, int]]
     warnings: list[str] = []
     for m in maps:
         if m.type:
-            cands = [t for t, (ty, n) in topics.items() if types_equal(ty, m.type) and n > 0]
+            cands = [t for t, (ty, n) in topics.items() if types_equal(ty, m.type) and n > 0
+                     and (not m.channel.startswith("cmd_") or is_command_topic(t))]
             if not cands:
                 continue
             cands.sort(key=lambda t: (-topics[t][1], t))
@@ -285,6 +295,8 @@ def select_mappings(maps: Sequence[Any], topics: dict[str, tuple[str, int]]
             if not m.source.startswith("/"):
                 continue
             topic, fp = split_source(m.source)
+            if topic not in topics and topic[1:] in topics:
+                topic = topic[1:]  # recorders that write topic names without a leading slash
             if topic not in topics or topics[topic][1] == 0:
                 continue
         path = parse_field_path(fp)

@@ -73,6 +73,7 @@ class Profile:
     geometry: dict[str, float] = field(default_factory=dict)
     kind: str = ""  # "csv", "ros" or "" (any)
     path: str = ""  # file it came from, "" for built-ins loaded by name
+    joint_effort: str = ""  # what JointState effort holds: "current" (A), "torque", "" unknown
 
     def unit_of(self, channel: str) -> str:
         if channel in CHANNELS:
@@ -161,9 +162,12 @@ def profile_from_dict(data: dict[str, Any], origin: str = "<profile>") -> Profil
     kind = data.get("kind", "") or ""
     if not isinstance(kind, str) or kind not in ("", "csv", "ros"):
         raise ProfileError(f"{origin}: kind must be 'csv' or 'ros'")
+    effort = data.get("joint_effort", "") or ""
+    if effort not in ("", "current", "torque"):
+        raise ProfileError(f"{origin}: joint_effort must be 'current' or 'torque'")
     return Profile(name=name, description=str(data.get("description", "")), maps=tuple(maps),
                    extra_channels=extra, geometry={k: float(v) for k, v in geometry.items()},
-                   kind=kind, path=origin)
+                   kind=kind, path=origin, joint_effort=effort)
 
 
 def builtin_profile_names() -> list[str]:

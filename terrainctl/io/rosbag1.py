@@ -29,6 +29,11 @@ class BagError(ValueError):
     """The bytes are not a readable ROS 1 bag."""
 
 
+# What damaged bag bytes raise: our record parser (BagError, struct/key errors), bz2 (OSError),
+# lz4.frame (RuntimeError), a cut file (EOFError).
+DAMAGE_ERRORS = (BagError, struct.error, KeyError, OSError, ValueError, EOFError, RuntimeError)
+
+
 @dataclass
 class Connection:
     cid: int
@@ -166,6 +171,10 @@ class Bag1:
         index_pos = struct.unpack_from("<Q", f.get("index_pos", b"\0" * 8))[0]
         self._data_start = fh.tell()
         size = self.path.stat().st_size
+        if index_pos == size:
+            # Index section at the very end and empty: a bag without messages, not truncated.
+            self.indexed = True
+            return
         if 0 < index_pos < size:
             try:
                 self._read_index(index_pos)
@@ -219,7 +228,7 @@ class Bag1:
                     t = _time(f["time"])
                     t0 = t if t0 is None else min(t0, t)
                     t1 = t if t1 is None else max(t1, t)
-        except (BagError, struct.error, KeyError, OSError, ValueError, EOFError) as exc:
+        except DAMAGE_ERRORS as exc:
             self.scan_error = str(exc) or type(exc).__name__
         for cid, n in counts.items():
             if cid in self.connections:
@@ -258,7 +267,7 @@ class Bag1:
                             slot = pending.setdefault(cid, ([], []))
                             slot[0].append(_time(f["time"]))
                             slot[1].append(data)
-            except (BagError, struct.error, KeyError, OSError, ValueError, EOFError) as exc:
+            except DAMAGE_ERRORS as exc:
                 self.scan_error = self.scan_error or str(exc) or type(exc).__name__
             for cid, (ts, raws) in pending.items():
                 yield cid, ts, raws
@@ -280,7 +289,7 @@ class Bag1:
                         slot = got[cid] = ([], [])
                     slot[0].append(t)
                     slot[1].append(raw)
-            except (BagError, struct.error, KeyError, OSError, ValueError, EOFError, MemoryError):
+            except (*DAMAGE_ERRORS, MemoryError):
                 self.damaged += 1
                 continue
             for cid, (ts, raws) in got.items():

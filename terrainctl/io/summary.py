@@ -34,15 +34,23 @@ def plausibility_warnings(log: Log) -> list[str]:
     return out
 
 
+def _log_duration(log: Log) -> float:
+    """First to last message of the whole log (every topic), as `mcap info` and
+    `ros2 bag info` report it; the span of the channels where the reader cannot tell."""
+    span = log.meta.get("log_span_s")
+    return float(span[1] - span[0]) if span else log.duration_s
+
+
 def summarize(log: Log) -> dict[str, Any]:
     channels = {}
+    rules = log.meta.get("channel_rules", {})
     for name in sorted(log.channels):
         c = log.channels[name]
         nan = 0 if c.is_label else int(np.isnan(c.v).sum())
         channels[name] = {
             "unit": c.unit, "n": c.n, "rate_hz": c.rate_hz if c.n > 1 else None,
             "start_s": float(c.t[0]) if c.n else None, "end_s": float(c.t[-1]) if c.n else None,
-            "nan": nan, "source": c.source,
+            "nan": nan, "source": c.source, "rule": rules.get(name, ""),
         }
     warnings = list(dict.fromkeys(log.warnings + plausibility_warnings(log)))
     return {
@@ -50,7 +58,8 @@ def summarize(log: Log) -> dict[str, Any]:
         "paths": log.paths,
         "run": log.run,
         "profile": log.meta.get("profile", ""),
-        "duration_s": log.duration_s,
+        "duration_s": _log_duration(log),
+        "channels_span_s": log.duration_s,
         "time_base": log.time_base,
         "topics": [t.to_dict() for t in log.topics],
         "channels": channels,

@@ -34,7 +34,9 @@ def test_roundtrip_load_log(kind, log, tmp_path):
     assert back.meta["profile"] == "generic-ros"
     assert_same_channels(log, back)
     assert set(back.channels) == set(log.channels)
-    assert back.warnings == []
+    # Issue 12: JointState effort read as current is said (generic-ros does not know which).
+    assert [w for w in back.warnings if "JointState effort" not in w] == []
+    assert sum("JointState effort" in w for w in back.warnings) == 1
     # Header-stamped topics use header.stamp, Float64/String topics log time.
     assert back.time_base == "header.stamp+log_time"
     assert "/imu/data" in back.meta["time_base_topics"]["header.stamp"]
@@ -124,7 +126,7 @@ def test_simulated_log_starting_at_zero(kind, tmp_path):
     log = full_log(t0=0.0, n=50)
     back = load_log([write_fixture(log, tmp_path, kind)])
     assert_same_channels(log, back)
-    assert back.warnings == []
+    assert [w for w in back.warnings if "JointState effort" not in w] == []
     assert back["gyro_z"].t[0] == 0.0
 
 
