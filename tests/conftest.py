@@ -19,3 +19,11 @@ def borealtc_dir() -> Path:
     if not BOREALTC.is_dir():
         pytest.skip("BorealTC data not present (../shared/data/borealtc)")
     return BOREALTC
+
+
+@pytest.fixture(scope="session")
+def mcap_conformance_dir() -> Path:
+    d = SHARED / "data" / "mcap-conformance"
+    if not (d / "expected.json").is_file():
+        pytest.skip("MCAP conformance data not present (../shared/data/mcap-conformance)")
+    return d

@@ -95,6 +95,7 @@ class Db3Reader:
         from rosbags.rosbag2 import Reader, ReaderError
         self.path, self.fmt = path, fmt
         self.warnings: list[str] = []
+        self._strict = opts.strict
         self._link: Path | None = None
         target = path
         if fmt == detect.ROS2_DB3 and path.suffix != ".db3":
@@ -131,8 +132,17 @@ class Db3Reader:
         by_handle = {id(c.handle): c for c in selected}
         if not selected:
             return
-        yield from batched((by_handle[id(conn)], ts, raw) for conn, ts, raw
-                           in self._reader.messages(connections=[c.handle for c in selected]))
+        n = 0
+        try:
+            for batch in batched((by_handle[id(conn)], ts, raw) for conn, ts, raw
+                                 in self._reader.messages(connections=[c.handle for c in selected])):
+                n += len(batch[2])
+                yield batch
+        except _sqlite_errors() as exc:  # a damaged page past the index
+            text = f"data ends early or is damaged after {n} messages ({first_line(exc)})"
+            if self._strict:
+                raise InputError(f"{self.path}: {text} (--strict)") from None
+            self.warnings.append(f"{self.path.name}: {text}; partial read")
 
     def close(self) -> None:
         self._reader.close()

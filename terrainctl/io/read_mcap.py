@@ -74,6 +74,11 @@ class McapReader:
     def close(self) -> None:
         self._fh.close()
 
+    @property
+    def indexed(self) -> bool:
+        """True when chunks are read through the summary's chunk index (the fast path)."""
+        return self._spans is not None
+
     # -- opening ---------------------------------------------------------------------------
     def _open(self) -> None:
         summary = self._summary()
@@ -105,6 +110,7 @@ class McapReader:
         if self._fh.read(len(detect.MCAP_MAGIC)) != detect.MCAP_MAGIC:
             return None  # truncated: the file does not end in the magic
         try:
+            self._fh.seek(0)  # the reader checks the leading magic where the handle is
             summary = SeekingReader(self._fh, record_size_limit=size).get_summary()
         except (*damage_errors(), OSError):
             return None  # damaged summary section: the data section is read linearly

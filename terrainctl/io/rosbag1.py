@@ -145,7 +145,7 @@ class Bag1:
         self.scan_error = ""
         try:
             self._open()
-        except Exception:
+        except BaseException:
             self.fh.close()
             raise
 
