@@ -24,12 +24,32 @@ def originals(tmp_path_factory):
     return {k: write_fixture(log, d / k if (d / k).mkdir() is None else d, k) for k in KINDS}
 
 
+def _mcap_readable(path) -> int:
+    """Messages mcap's own StreamReader reads before the damage (0 for non-MCAP)."""
+    import struct
+
+    from mcap.exceptions import McapError
+    from mcap.records import Message
+    from mcap.stream_reader import StreamReader
+    n = 0
+    with path.open("rb") as f:
+        try:
+            for rec in StreamReader(f).records:
+                n += isinstance(rec, Message)
+        except (McapError, struct.error, ValueError):
+            pass
+    return n
+
+
 def _check(path, damaged_note):
     before = path.read_bytes()
     r = CliRunner().invoke(app, ["info", str(path), "--json"])
     assert "Traceback" not in r.stderr, damaged_note
     assert r.exit_code in (0, 3), f"{damaged_note}: exit {r.exit_code}: {r.stderr}"
     assert path.read_bytes() == before
+    if r.exit_code == 3 and path.suffix == ".mcap":
+        # Issue 12: a file with readable messages is recovered, not refused.
+        assert _mcap_readable(path) == 0, f"{damaged_note}: exit 3 with readable messages"
     if r.exit_code == 3:
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("terrainctl: error: ") and path.name in lines[0]
