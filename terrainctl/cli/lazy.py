@@ -14,18 +14,19 @@ import importlib
 import importlib.util
 import inspect
 import sys
+from types import MappingProxyType
 from typing import Any
 
 import typer.main
 from typer.core import TyperCommand, TyperGroup
 
 # command -> the cli modules that register it (order = order in --help)
-COMMAND_MODULES: dict[str, tuple[str, ...]] = {
+COMMAND_MODULES: MappingProxyType[str, tuple[str, ...]] = MappingProxyType({
     "info": ("info",), "profiles": ("info",), "export": ("export",), "fit": ("fit",),
     "train": ("classify",), "classify": ("classify",), "report": ("report",),
     "batch": ("batch",), "diagnose": ("diagnose",), "effects": ("diagnose",),
     "simulate": ("simulate_testbed", "simulate_vibration", "simulate_robot"),
-}
+})
 
 
 def import_modules(mods: tuple[str, ...]) -> bool:

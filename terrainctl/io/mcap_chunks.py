@@ -100,24 +100,26 @@ def chunk_messages(buf: bytes, wanted: set[int]) -> dict[int, tuple[list[int], l
     """Message records of one decompressed chunk: channel id -> (log times, payloads)."""
     out: dict[int, tuple[list[int], list[bytes]]] = {}
     unpack_len, unpack_head = _U64.unpack_from, _MSG_HEAD.unpack_from
+    # Locals, not globals, in the per-record loop (the hot loop of MCAP ingest).
+    prefix, head, body, message = _RECORD_PREFIX, _MSG_HEAD.size, _RECORD_PREFIX + _MSG_HEAD.size, _MCAP_MESSAGE
     pos, n = 0, len(buf)
     while pos < n:
-        if pos + _RECORD_PREFIX > n:
+        if pos + prefix > n:
             raise ChunkDamaged("chunk ends inside a record")
         op = buf[pos]
-        end = pos + _RECORD_PREFIX + unpack_len(buf, pos + 1)[0]
+        end = pos + prefix + unpack_len(buf, pos + 1)[0]
         if end > n:
             raise ChunkDamaged("record runs past the chunk")
-        if op == _MCAP_MESSAGE:
-            if end - pos - _RECORD_PREFIX < _MSG_HEAD.size:
+        if op == message:
+            if end - pos - prefix < head:
                 raise ChunkDamaged("short message record")
-            cid, _seq, log_time, _pub = unpack_head(buf, pos + _RECORD_PREFIX)
+            cid, _seq, log_time, _pub = unpack_head(buf, pos + prefix)
             if cid in wanted:
                 slot = out.get(cid)
                 if slot is None:
                     slot = out[cid] = ([], [])
                 slot[0].append(log_time)
-                slot[1].append(buf[pos + _RECORD_PREFIX + _MSG_HEAD.size:end])
+                slot[1].append(buf[pos + body:end])
         pos = end
     return out
 
