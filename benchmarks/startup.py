@@ -9,6 +9,7 @@ Targets (issue 12): --version and --help under 0.15 s, info --json on a small lo
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import subprocess
 import sys
@@ -35,11 +36,16 @@ def small_log(folder: Path) -> Path:
     return p
 
 
-def wall(args: list[str]) -> float:
+def wall(args: list[str]) -> tuple[float, float]:
+    """(wall s, CPU s user+system) of one fresh process; CPU time is what a loaded machine
+    inflates least."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", ENTRY, *args], check=True, stdout=subprocess.DEVNULL,
                    stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    t1 = time.perf_counter()
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return t1 - t0, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def main() -> None:
@@ -50,18 +56,24 @@ def main() -> None:
         log = small_log(Path(d))
         cases = {"--version": ["--version"], "--help": ["--help"],
                  "info --json": ["info", "--json", str(log)]}
-        print(f"small log: {log.stat().st_size / 1e6:.1f} MB MCAP; python -c baseline "
-              f"{min(_bare() for _ in range(5)):.3f} s")
+        bare = [wall_of(["-c", "pass"]) for _ in range(5)]
+        print(f"small log: {log.stat().st_size / 1e6:.1f} MB MCAP; bare `python -c pass`: wall "
+              f"{min(b[0] for b in bare):.3f} s, CPU {min(b[1] for b in bare):.3f} s")
         for name, args in cases.items():
             ts = [wall(args) for _ in range(a.repeat)]
-            print(f"{name:12s} best {min(ts):.3f} s  median {statistics.median(ts):.3f} s  "
+            w, c = [t[0] for t in ts], [t[1] for t in ts]
+            print(f"{name:12s} wall best {min(w):.3f} s median {statistics.median(w):.3f} s | "
+                  f"CPU best {min(c):.3f} s median {statistics.median(c):.3f} s "
                   f"(target < {TARGETS[name]} s)")
 
 
-def _bare() -> float:
+def wall_of(argv: list[str]) -> tuple[float, float]:
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "pass"], check=True)
-    return time.perf_counter() - t0
+    subprocess.run([sys.executable, *argv], check=True)
+    t1 = time.perf_counter()
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return t1 - t0, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 if __name__ == "__main__":

@@ -9,10 +9,8 @@ text Typer would show (tests/test_startup.py compares both).
 
 from __future__ import annotations
 
-import ast
 import importlib
 import importlib.util
-import inspect
 import sys
 from types import MappingProxyType
 from typing import Any
@@ -48,6 +46,8 @@ def import_all() -> None:
 def _doc_from_source(module: str, command: str) -> str:
     """The help of ``@app.command(command)`` in ``module``'s source: its ``help=`` text, else
     the function's docstring (what Typer uses)."""
+    import ast
+    import inspect
     spec = importlib.util.find_spec(f"{__package__}.{module}")
     if spec is None or spec.origin is None:
         return ""
