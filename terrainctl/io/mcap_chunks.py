@@ -10,12 +10,13 @@ and its message records sliced out of the buffer with ``struct``.
 
 from __future__ import annotations
 
+import io
 import struct
 import zlib
 from dataclasses import dataclass
 from typing import Any, BinaryIO, Iterator
 
-_MCAP_MESSAGE = 0x05
+_MCAP_SCHEMA, _MCAP_CHANNEL, _MCAP_MESSAGE = 0x03, 0x04, 0x05
 _MSG_HEAD = struct.Struct("<HIQQ")   # channel id, sequence, log time, publish time
 _U64 = struct.Struct("<Q")
 _RECORD_PREFIX = 1 + 8               # opcode + record length
@@ -96,9 +97,14 @@ def read_chunk(fh: BinaryIO, offset: int) -> Any:
         raise ChunkDamaged(f"unreadable ({exc})") from None
 
 
-def chunk_messages(buf: bytes, wanted: set[int]) -> dict[int, tuple[list[int], list[bytes]]]:
-    """Message records of one decompressed chunk: channel id -> (log times, payloads)."""
+def chunk_messages(buf: bytes, wanted: set[int] | None,
+                   inner: list[tuple[int, bytes]] | None = None
+                   ) -> dict[int, tuple[list[int], list[bytes]]]:
+    """Message records of one decompressed chunk: channel id -> (log times, payloads), for the
+    channels in ``wanted`` (None: every channel, times only, payloads left empty). Schema and
+    channel records inside the chunk go to ``inner`` as (opcode, record body) when given."""
     out: dict[int, tuple[list[int], list[bytes]]] = {}
+    every = wanted is None
     unpack_len, unpack_head = _U64.unpack_from, _MSG_HEAD.unpack_from
     # Locals, not globals, in the per-record loop (the hot loop of MCAP ingest).
     prefix, head, body, message = _RECORD_PREFIX, _MSG_HEAD.size, _RECORD_PREFIX + _MSG_HEAD.size, _MCAP_MESSAGE
@@ -114,14 +120,25 @@ def chunk_messages(buf: bytes, wanted: set[int]) -> dict[int, tuple[list[int], l
             if end - pos - prefix < head:
                 raise ChunkDamaged("short message record")
             cid, _seq, log_time, _pub = unpack_head(buf, pos + prefix)
-            if cid in wanted:
+            if every or cid in wanted:
                 slot = out.get(cid)
                 if slot is None:
                     slot = out[cid] = ([], [])
                 slot[0].append(log_time)
-                slot[1].append(buf[pos + body:end])
+                if not every:
+                    slot[1].append(buf[pos + body:end])
+        elif inner is not None and op in (_MCAP_SCHEMA, _MCAP_CHANNEL):
+            inner.append((op, buf[pos + prefix:end]))
         pos = end
     return out
+
+
+def inner_record(op: int, body: bytes) -> Any:
+    """A schema or channel record found inside a chunk, parsed by mcap's record classes."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Channel, Schema
+    stream = ReadDataStream(io.BytesIO(body))
+    return Schema.read(stream) if op == _MCAP_SCHEMA else Channel.read(stream)
 
 
 def iter_chunks(fh: BinaryIO, spans: list[ChunkSpan], wanted: set[int]

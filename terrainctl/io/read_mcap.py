@@ -22,8 +22,8 @@ from typing import Any, BinaryIO, Iterator
 
 from ..errors import InputError
 from . import detect
-from .mcap_chunks import (ChunkDamaged, ChunkSpan, damage_errors, decompress, iter_chunks,
-                          spans_from_summary)
+from .mcap_chunks import (ChunkDamaged, ChunkSpan, chunk_messages, damage_errors, decompress,
+                          inner_record, iter_chunks, spans_from_summary)
 from .readers import Batch, Connection, ReadOptions, batched
 from .typestores import (StoreBuilder, decode_errors, definition_errors, first_line,
                          is_service_event, json_decode, ros2_name)
@@ -41,6 +41,14 @@ class _Scan:
     counts: dict[int, int] = field(default_factory=dict)
     start_ns: int | None = None
     end_ns: int | None = None
+
+    def add(self, cid: int, times: list[int]) -> None:
+        if not times:
+            return
+        self.counts[cid] = self.counts.get(cid, 0) + len(times)
+        lo, hi = min(times), max(times)
+        self.start_ns = lo if self.start_ns is None else min(self.start_ns, lo)
+        self.end_ns = hi if self.end_ns is None else max(self.end_ns, hi)
 
 
 def _span_text(path: Path, start_ns: int, end_ns: int, reason: str) -> str:
@@ -123,11 +131,13 @@ class McapReader:
             return None
         return summary
 
-    def _records(self) -> Iterator[tuple[str, Any]]:
+    def _records(self, wanted: set[int] | None) -> Iterator[tuple[str, Any]]:
         """(kind, record) of every record in file order, chunks opened and CRC-checked:
-        kinds "header", "schema", "channel", "message", "damaged" ((reason, first, last
-        message time) of a chunk that fails), "end" (an exception that stopped the read: truncation, garbage)."""
-        from mcap.records import Channel, Chunk, Header, Message, Schema
+        kinds "schema", "channel", "message" (outside chunks), "chunk" (channel id -> (times,
+        payloads) of the ``wanted`` channels, every channel without payloads for None),
+        "damaged" ((reason, first, last message time) of a chunk that fails), "end" (the
+        exception that stopped the read: truncation, garbage)."""
+        from mcap.records import Channel, Chunk, Message, Schema
         from mcap.stream_reader import StreamReader
         size = os.fstat(self._fh.fileno()).st_size
         self._fh.seek(0)
@@ -136,33 +146,33 @@ class McapReader:
         try:
             for rec in reader.records:
                 if isinstance(rec, Chunk):
+                    inner: list[tuple[int, bytes]] = []
                     try:
-                        inner = _chunk_records(decompress(rec))
+                        got = chunk_messages(decompress(rec), wanted, inner)
+                        records = [inner_record(op, body) for op, body in inner]
                     except (ChunkDamaged, *damage_errors()) as exc:
                         yield "damaged", (str(exc), rec.message_start_time, rec.message_end_time)
                         continue
-                    yield from inner
+                    for r in records:
+                        yield ("schema" if isinstance(r, Schema) else "channel"), r
+                    yield "chunk", got
                 elif isinstance(rec, Message):
                     yield "message", rec
                 elif isinstance(rec, Channel):
                     yield "channel", rec
                 elif isinstance(rec, Schema):
                     yield "schema", rec
-                elif isinstance(rec, Header):
-                    yield "header", rec
         except damage_errors() as exc:
             yield "end", exc
 
     def _scan(self) -> _Scan:
         scan = _Scan()
-        n = 0
-        for kind, rec in self._records():
+        for kind, rec in self._records(None):
             if kind == "message":
-                n += 1
-                scan.counts[rec.channel_id] = scan.counts.get(rec.channel_id, 0) + 1
-                t = rec.log_time
-                scan.start_ns = t if scan.start_ns is None else min(scan.start_ns, t)
-                scan.end_ns = t if scan.end_ns is None else max(scan.end_ns, t)
+                scan.add(rec.channel_id, [rec.log_time])
+            elif kind == "chunk":
+                for cid, (ts, _) in rec.items():
+                    scan.add(cid, ts)
             elif kind == "channel":
                 scan.channels.setdefault(rec.id, rec)
             elif kind == "schema":
@@ -170,6 +180,7 @@ class McapReader:
             elif kind == "damaged":
                 self._damaged(*rec)
             elif kind == "end":
+                n = sum(scan.counts.values())
                 if self.opts.strict:
                     raise InputError(f"{self.path}: MCAP ends early or is damaged after {n} "
                                      f"messages ({first_line(rec)})")
@@ -206,14 +217,22 @@ class McapReader:
         return conn
 
     # -- reading ---------------------------------------------------------------------------
+    def _linear_batches(self, by_id: dict[int, Connection]) -> Iterator[Batch]:
+        loose = []  # messages outside chunks (unchunked files)
+        for kind, rec in self._records(set(by_id)):
+            if kind == "chunk":
+                for cid, (ts, raws) in rec.items():
+                    yield by_id[cid], ts, raws
+            elif kind == "message" and rec.channel_id in by_id:
+                loose.append((by_id[rec.channel_id], rec.log_time, rec.data))
+        yield from batched(iter(loose))
+
     def batches(self, selected: list[Connection]) -> Iterator[Batch]:
         by_id = {c.handle: c for c in selected}
         if not by_id:
             return
         if self._spans is None:
-            yield from batched((by_id[rec.channel_id], rec.log_time, rec.data)
-                               for kind, rec in self._records()
-                               if kind == "message" and rec.channel_id in by_id)
+            yield from self._linear_batches(by_id)
             return
         for span, got in iter_chunks(self._fh, self._spans, set(by_id)):
             if isinstance(got, ChunkDamaged):
@@ -221,31 +240,6 @@ class McapReader:
                 continue
             for cid, (ts, raws) in got.items():
                 yield by_id[cid], ts, raws
-
-
-def _chunk_records(buf: bytes) -> list[tuple[str, Any]]:
-    """Schema, channel and message records of one decompressed chunk (mcap's record parsers,
-    as ``mcap.stream_reader.breakup_chunk`` does)."""
-    from mcap.data_stream import ReadDataStream
-    from mcap.records import Channel, Message, Schema
-    stream = ReadDataStream(io.BytesIO(buf))
-    out: list[tuple[str, Any]] = []
-    while stream.count < len(buf):
-        opcode = stream.read1()
-        length = stream.read8()
-        start = stream.count
-        if opcode == 0x05:
-            out.append(("message", Message.read(stream, length)))
-        elif opcode == 0x04:
-            out.append(("channel", Channel.read(stream)))
-        elif opcode == 0x03:
-            out.append(("schema", Schema.read(stream)))
-        rest = length - (stream.count - start)
-        if rest < 0:
-            raise ChunkDamaged("record runs past its length")
-        if rest:
-            stream.read(rest)
-    return out
 
 
 def _ros_decoder(conn: Connection, schema: Any, stores: dict, msg_types: dict) -> None:
