@@ -95,6 +95,9 @@ def test_flipped_byte_in_a_chunk_drops_it_with_its_time_range(tmp_path, repeat):
     assert any("CRC" in w and span in w for w in s["warnings"]), s["warnings"]
     r = _info(p, "--strict")
     assert r.exit_code == 3 and "CRC" in r.stderr
+    out = tmp_path / "out.csv"
+    r = runner.invoke(app, ["export", str(p), "-c", "gyro_z", "-o", str(out), "--strict"])
+    assert r.exit_code == 3 and not out.exists()
 
 
 # 4. empty files, empty schema text, empty ROS 1 bag --------------------------------------
@@ -279,3 +282,11 @@ def test_plain_folder_of_logs_points_to_globs_and_batch(tmp_path):
     assert "*.mcap" in r.stderr and "batch" in r.stderr and "without metadata" not in r.stderr
     with pytest.raises(InputError, match="folder of 2 log"):
         load_log([d])
+
+
+def test_joint_effort_must_be_current_or_torque():
+    from terrainctl.errors import ProfileError
+    from terrainctl.io.profiles import parse_profile
+    assert parse_profile('name = "a"\njoint_effort = "torque"\n').joint_effort == "torque"
+    with pytest.raises(ProfileError, match="joint_effort"):
+        parse_profile('name = "a"\njoint_effort = "Nm"\n')
