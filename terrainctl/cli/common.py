@@ -268,4 +268,4 @@ def stderr_console():
 PROFILE_OPT = typer.Option(None, "--profile", "-p", help="Profile name (see `terrainctl profiles`) or TOML file.")
 MSG_DIR_OPT = typer.Option(None, "--msg-dir", help="Folder of .msg files for bags without embedded definitions.")
 JSON_OPT = typer.Option(False, "--json", help="Print one JSON document on stdout.")
-STRICT_OPT = typer.Option(False, "--strict", help="Refuse damaged input (non-finite cells, short rows, a cut-off last line) instead of warning.")
+STRICT_OPT = typer.Option(False, "--strict", help="Refuse damaged input (bad MCAP chunk CRC, truncation, non-finite CSV cells, short rows, a cut-off last line; exit 3) instead of reading what is intact with a warning.")
