@@ -15,7 +15,6 @@ import warnings
 from dataclasses import asdict, is_dataclass
 from typing import Any, Callable, Iterator
 
-import numpy as np
 import typer
 
 from ..errors import EXIT_INPUT, EXIT_INTERNAL, InputError, Interrupted, OutputError, TerrainctlError
@@ -142,6 +141,7 @@ def handle_errors(fn: Callable) -> Callable:
         json_mode = bool(kwargs.get("json_out"))
         owner = [False]
         try:
+            import numpy as np  # here, not at module top: --help/--version stay light
             from ..io.atomic import protect_inputs
             from ..io.damage import strict_reading
             with _terminating_signals() as owner[0], _warnings_as_lines(), \
@@ -215,6 +215,7 @@ def to_jsonable(obj: Any) -> Any:
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [to_jsonable(v) for v in obj]
+    import numpy as np
     if isinstance(obj, np.ndarray):
         return to_jsonable(obj.tolist())
     if isinstance(obj, (np.integer,)):
