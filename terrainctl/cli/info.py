@@ -33,8 +33,8 @@ def info_cmd(
         return
     con = stdout_console()
     con.print(f"[bold]{', '.join(s['paths'])}[/bold]")
-    con.print(f"format {s['format']}  duration {s['duration_s']:.3f} s  time base {s['time_base']}"
-              f"  profile {s['profile']}")
+    con.print(f"format {s['format']}  duration {s['duration_s']:.3f} s (channels span "
+              f"{s['channels_span_s']:.3f} s)  time base {s['time_base']}  profile {s['profile']}")
     if s["topics"]:
         tt = make_table("topic", "type", "encoding", "count", "rate Hz", "decoded", title="topics")
         for t in s["topics"]:
