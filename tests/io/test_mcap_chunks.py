@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from terrainctl.errors import InputError
 from terrainctl.io.mcap_chunks import (ChunkDamaged, chunk_messages, decompress, read_chunk,
                                        spans_from_summary)
 
@@ -66,5 +69,54 @@ def test_indexed_path_only_when_the_summary_indexes_everything(tmp_path, opts, i
     try:
         assert r.indexed == indexed
         assert [c.count for c in r.connections] == [50]
+    finally:
+        r.close()
+
+
+@settings(max_examples=40, deadline=None)
+@given(sizes=st.lists(st.integers(0, 300), min_size=1, max_size=40),
+       chunk_size=st.integers(64, 4096), cut=st.floats(0.05, 1.0),
+       repeat=st.booleans(), compression=st.sampled_from(["NONE", "LZ4", "ZSTD"]))
+def test_any_file_any_cut_reads_what_mcap_stream_reader_reads(tmp_path_factory, sizes, chunk_size,
+                                                              cut, repeat, compression):
+    """Property: for any payload sizes, chunking, compression and cut point, the messages read
+    (topic counts) equal what mcap's own StreamReader yields before the damage."""
+    import struct
+
+    from mcap.exceptions import McapError
+    from mcap.records import Message
+    from mcap.stream_reader import StreamReader
+    from mcap.writer import CompressionType
+
+    from terrainctl.io.read_mcap import McapReader
+    from terrainctl.io.readers import ReadOptions
+    d = tmp_path_factory.mktemp("prop")
+    times = [10**9 + 10**6 * i for i in range(len(sizes))]
+    payloads = [bytes((i + k) % 256 for k in range(n)) for i, n in enumerate(sizes)]
+    p = write_mcap(d / "a.mcap", [("/raw", "x", times, payloads)], encoding="cbor",
+                   schema_encoding="", chunk_size=chunk_size, repeat_channels=repeat,
+                   compression=getattr(CompressionType, compression))
+    data = p.read_bytes()
+    p.write_bytes(data[: max(1, int(len(data) * cut))])
+    want: list[tuple[int, bytes]] = []
+    with p.open("rb") as f:
+        try:
+            want.extend((m.log_time, bytes(m.data)) for m in StreamReader(f).records
+                        if isinstance(m, Message))
+        except (McapError, struct.error, ValueError):
+            pass
+    try:
+        r = McapReader(p, ReadOptions())
+    except InputError:
+        assert not want
+        return
+    try:
+        got = sum((c.count for c in r.connections), 0)
+        assert got == len(want)
+        if r.connections:
+            r.connections[0].kind = "json"  # a decoder kind, so batches() yields its payloads
+            read = [(t, bytes(x)) for _c, ts, raws in r.batches(r.connections)
+                    for t, x in zip(ts, raws)]
+            assert sorted(read) == sorted(want)
     finally:
         r.close()
