@@ -153,3 +153,45 @@ def iter_chunks(fh: BinaryIO, spans: list[ChunkSpan], wanted: set[int]
         except ChunkDamaged as exc:
             got = exc
         yield span, got
+
+
+_DATA_END = 0x0F
+_DATA_END_SIZE = 1 + 8 + 4           # opcode, record length, data_section_crc
+_FOOTER_SIZE = 1 + 8 + 8 + 8 + 4     # opcode, record length, summary_start, summary_offset_start, crc
+
+
+def data_section_crc_ok(fh: BinaryIO, size: int, magic_len: int = 8,
+                        block: int = 1 << 22) -> bool | None:
+    """Check the DataEnd record's CRC-32 of the data section (every byte before DataEnd).
+
+    True/False when the file states a CRC; None when it cannot be checked: no DataEnd where
+    the footer says it is, or a CRC of 0 ("not written"). Reading the whole data section
+    costs a pass over the file (zlib.crc32 runs at GB/s, well below chunk decompression).
+    """
+    tail = size - magic_len - _FOOTER_SIZE
+    if tail < magic_len:
+        return None
+    fh.seek(tail)
+    footer = fh.read(_FOOTER_SIZE)
+    if len(footer) != _FOOTER_SIZE or footer[0] != 0x02:
+        return None
+    summary_start = _U64.unpack_from(footer, 9)[0]
+    end = (summary_start if summary_start else tail) - _DATA_END_SIZE
+    if end < magic_len:
+        return None
+    fh.seek(end)
+    rec = fh.read(_DATA_END_SIZE)
+    if len(rec) != _DATA_END_SIZE or rec[0] != _DATA_END or _U64.unpack_from(rec, 1)[0] != 4:
+        return None
+    stated = struct.unpack_from("<I", rec, 9)[0]
+    if stated == 0:
+        return None
+    fh.seek(0)
+    crc, left = 0, end
+    while left > 0:
+        buf = fh.read(min(block, left))
+        if not buf:
+            return False
+        crc = zlib.crc32(buf, crc)
+        left -= len(buf)
+    return crc == stated

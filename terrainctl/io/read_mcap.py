@@ -9,7 +9,8 @@ Two ways through a file:
   keeps every complete message before the cut.
 
 Chunk CRCs are checked on both ways; a damaged chunk is dropped with a warning naming its time
-range, or the file refused with ``strict``.
+range, or the file refused with ``strict``. The data-section CRC (DataEnd record) is checked
+when the file states one: a mismatch is a warning, or a refusal with ``strict``.
 """
 
 from __future__ import annotations
@@ -22,8 +23,9 @@ from typing import Any, BinaryIO, Iterator
 
 from ..errors import InputError
 from . import detect
-from .mcap_chunks import (ChunkDamaged, ChunkSpan, chunk_messages, damage_errors, decompress,
-                          inner_record, iter_chunks, spans_from_summary)
+from .mcap_chunks import (ChunkDamaged, ChunkSpan, chunk_messages, damage_errors,
+                          data_section_crc_ok, decompress, inner_record, iter_chunks,
+                          spans_from_summary)
 from .readers import Batch, Connection, ReadOptions, batched
 from .typestores import (StoreBuilder, decode_errors, definition_errors, first_line,
                          is_service_event, json_decode, ros2_name)
@@ -89,6 +91,7 @@ class McapReader:
 
     # -- opening ---------------------------------------------------------------------------
     def _open(self) -> None:
+        self._check_data_section()
         summary = self._summary()
         if summary is not None:
             st = summary.statistics
@@ -107,6 +110,18 @@ class McapReader:
             conn.count = counts.get(cid, 0)
             conn.handle = cid
             self.connections.append(conn)
+
+    def _check_data_section(self) -> None:
+        """The data-section CRC covers what chunk CRCs do not (records between chunks, chunk
+        headers, unchunked messages); a mismatch cannot say where, so it is one warning."""
+        size = os.fstat(self._fh.fileno()).st_size
+        if data_section_crc_ok(self._fh, size, len(detect.MCAP_MAGIC)) is not False:
+            return
+        text = (f"{self.path.name}: data section CRC mismatch (bytes changed somewhere in the "
+                "file; damaged chunks are named separately)")
+        if self.opts.strict:
+            raise InputError(f"{self.path}: data section CRC mismatch (--strict)")
+        self.warnings.append(text)
 
     def _summary(self) -> Any:
         """The summary when it indexes everything the fast path needs, else None."""

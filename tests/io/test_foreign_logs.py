@@ -100,6 +100,49 @@ def test_flipped_byte_in_a_chunk_drops_it_with_its_time_range(tmp_path, repeat):
     assert r.exit_code == 3 and not out.exists()
 
 
+def test_changed_byte_outside_chunks_fails_the_data_section_crc(tmp_path):
+    # Unchunked messages carry no chunk CRC: only the DataEnd record's data-section CRC can
+    # tell that a payload byte changed.
+    p = write_mcap(tmp_path / "a.mcap", [imu_stream(200)], use_chunking=False,
+                   enable_data_crcs=True)
+    clean = _info(p)
+    assert clean.exit_code == 0 and not any("CRC" in w for w in json.loads(clean.stdout)["warnings"])
+    bad = bytearray(p.read_bytes())
+    bad[len(bad) // 2] ^= 0x10
+    p.write_bytes(bytes(bad))
+    r = _info(p)
+    assert r.exit_code == 0, r.stderr
+    assert any("data section CRC" in w for w in json.loads(r.stdout)["warnings"])
+    r = _info(p, "--strict")
+    assert r.exit_code == 3 and "data section CRC" in r.stderr
+
+
+def test_data_section_crc_matches_mcaps_own_check(tmp_path):
+    from mcap.stream_reader import CRCValidationError, StreamReader
+
+    from terrainctl.io.mcap_chunks import data_section_crc_ok
+    p = write_mcap(tmp_path / "a.mcap", [imu_stream(300)], chunk_size=2048,
+                   enable_data_crcs=True)
+    data = bytearray(p.read_bytes())
+    for flip in (None, 40, len(data) // 3, len(data) // 2):
+        d = bytearray(data)
+        if flip is not None:
+            d[flip] ^= 0x01
+        q = tmp_path / f"f{flip}.mcap"
+        q.write_bytes(bytes(d))
+        lib_ok = True
+        try:
+            with q.open("rb") as f:
+                for _ in StreamReader(f, validate_crcs=True).records:
+                    pass
+        except CRCValidationError:
+            lib_ok = False
+        except Exception:  # noqa: BLE001 - a flip in a record header: not a CRC verdict
+            continue
+        with q.open("rb") as f:
+            assert data_section_crc_ok(f, len(d)) in (lib_ok, None if lib_ok else False)
+
+
 # 4. empty files, empty schema text, empty ROS 1 bag --------------------------------------
 def test_empty_mcap_is_read_not_refused(tmp_path):
     p = write_mcap(tmp_path / "empty.mcap", [])
