@@ -61,6 +61,9 @@ def _check_outputs(kwargs: dict[str, Any]) -> list[Any]:
     inputs = [p for name in INPUT_PARAMS for p in _paths(kwargs.get(name))]
     for p in inputs:
         _refuse_special_file(p)
+    # A log's truth sidecar is read with it (labels, geometry): an input too.
+    inputs += [side for p in _paths(kwargs.get("logs"))
+               if (side := type(p)(f"{p}.truth.json")).is_file()]
     for name in OUTPUT_PARAMS:
         for out in _paths(kwargs.get(name)):
             if str(out) == "-":

@@ -119,6 +119,14 @@ def test_outputs_that_resolve_to_an_input_are_refused(robot_csv, testbed_csv, vi
     assert {p: digest(p) for p in sums} == sums
 
 
+def test_a_logs_truth_sidecar_is_an_input(vibration_csv, tmp_path):
+    side = vibration_csv.with_name(vibration_csv.name + ".truth.json")
+    before = digest(side)
+    res = run("train", vibration_csv, "-m", "vibration", "--label-from", "sidecar", "-o", side)
+    _refused(res, "input")
+    assert digest(side) == before
+
+
 def test_derived_outputs_are_checked_too(robot_csv, tmp_path):
     """--features F also writes F.logs.csv beside it: that one may not be an input either."""
     other = tmp_path / "feat.logs.csv"
