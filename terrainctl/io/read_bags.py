@@ -114,7 +114,13 @@ class Db3Reader:
         fmts = {MessageDefinitionFormat.MSG: "msg", MessageDefinitionFormat.IDL: "idl"}
         for c in self._reader.connections:
             serial = getattr(c.ext, "serialization_format", "cdr")
-            conn = Connection(topic=c.topic, msgtype=c.msgtype, count=int(c.msgcount),
+            try:
+                count = int(c.msgcount)
+            except (TypeError, ValueError):
+                self.close()
+                raise InputError(f"{path.name}: damaged bag metadata (message count "
+                                 f"{str(c.msgcount)[:40]!r} of {c.topic})") from None
+            conn = Connection(topic=c.topic, msgtype=c.msgtype, count=count,
                               encoding=serial, typename=c.msgtype, handle=c)
             if is_service_event(c.topic, c.msgtype):
                 conn.reason = "service-event topic"
@@ -212,8 +218,8 @@ def _metadata_counts(info: dict) -> dict[str, int]:
     for x in info.get("topics_with_message_count") or []:
         try:
             out[str(x["topic_metadata"]["name"])] = int(x["message_count"])
-        except (KeyError, TypeError, ValueError):
-            continue
+        except (KeyError, TypeError, ValueError, OverflowError):
+            continue  # a damaged count is no expectation; the storage files are the truth
     return out
 
 
