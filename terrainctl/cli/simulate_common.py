@@ -43,6 +43,7 @@ def parse_effects(specs: list[str] | None) -> list[tuple[str, dict[str, float]]]
 def write_simulated(log: Log, truth: dict, output: Path, fmt: str) -> None:
     if fmt not in WRITE_FORMATS:
         raise UsageError(f"--format must be one of {', '.join(WRITE_FORMATS)}")
-    write_log(log, output, fmt, truth=truth)
+    from ..io.ros_write import rounded_log
+    write_log(rounded_log(log), output, fmt, truth=truth)
     info(f"wrote {output} ({fmt}, {log.duration_s:.1f} s, {len(log.channels)} channels) "
          f"and {output.name}.truth.json")

@@ -15,14 +15,15 @@ A field with no sample at a message's stamp is written as NaN (null in JSON) and
 that is absent altogether gets covariance[0] = -1 (REP 145), so every channel reads back on
 exactly its own stamps with the generic-ros profile. Numeric messages are serialized in bulk:
 one template message is serialized by rosbags, its byte layout walked, and the value columns
-written into a tiled copy with numpy. Output bytes depend only on the log.
+written into a tiled copy with numpy. Output bytes depend only on the log (values are written
+exactly; `simulate` rounds its logs with `rounded_log` first, see there).
 """
 
 from __future__ import annotations
 
 import json
 import re
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +79,29 @@ def _on(log: Log, name: str, t_ns: np.ndarray) -> np.ndarray:
     out = np.full(t_ns.shape, np.nan)
     out[hit] = c.v[idx_c[hit]].astype(np.float64)
     return out
+
+
+def ten_digits(v: np.ndarray) -> np.ndarray:
+    """``v`` rounded to 10 significant digits: equal to ``float(f"{x:.10g}")`` for
+    1e-12 <= |x| <= 1e30 (checked in the tests; powers of ten up to 1e22 are exact doubles) at a
+    thirtieth of its cost. Rounding absorbs last-bit differences between installs, which made
+    the sqlite sample bag differ in 1143 bytes on a fresh one."""
+    v = np.asarray(v, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        shift = 9 - np.floor(np.log10(np.abs(v)))
+        up = 10.0 ** np.abs(shift)
+        rounded = np.where(shift >= 0, np.round(v * up) / up, np.round(v / up) * up)
+    ok = np.isfinite(shift) & np.isfinite(up) & np.isfinite(rounded) & (v != 0)
+    return np.where(ok, rounded, v)
+
+
+def rounded_log(log: Log) -> Log:
+    """A copy of ``log`` with every numeric value rounded to 10 significant digits, the precision
+    the CSV writer prints. Simulated logs are rounded before they are written so that every
+    format writes the same bytes on every install: the simulator's float64 values can differ in
+    their last bits between two installs, and the binary formats store them exactly."""
+    chans = {n: (c if c.is_label else replace(c, v=ten_digits(c.v))) for n, c in log.channels.items()}
+    return replace(log, channels=chans)
 
 
 def plan_streams(log: Log) -> list[_Stream]:
