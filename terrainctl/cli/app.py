@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import typer
 
+from .naming import NamedGroup
+
 app = typer.Typer(
     name="terrainctl",
+    cls=NamedGroup,
     help="Turn ground-robot logs into physical knowledge of the terrain under the wheels.",
     no_args_is_help=True,
     add_completion=False,
@@ -14,7 +17,8 @@ app = typer.Typer(
 )
 
 simulate_app = typer.Typer(
-    help="Write realistic simulated logs (with a JSON truth sidecar) for tests and demos.",
+    cls=NamedGroup,
+    help="Write simulated logs with a JSON truth sidecar. For tests and demos.",
     no_args_is_help=True,
     rich_markup_mode=None,
 )

@@ -24,6 +24,8 @@ def _split_passthrough(command: str, tokens: list[str]) -> tuple[list[str], list
     import typer.main
 
     from .main import app as root_app
+    from .naming import renamed_args
+    tokens = renamed_args(command, tokens)  # old option spellings, as the commands accept them
     # Typer ships its own click; only its duck-typed attributes are used here.
     group = typer.main.get_command(root_app)
     cmd = getattr(group, "commands", {}).get(command)
@@ -72,7 +74,7 @@ def batch_cmd(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (tcp://host:8786), or 'local' for a local cluster."),
     force: bool = typer.Option(False, "--force", help="Re-run logs whose outputs are up to date."),
 ) -> None:
-    """Run a command over many logs in parallel; NDJSON (one line per log) on stdout.
+    """Run a command over many logs in parallel. NDJSON (one line per log) on stdout.
 
     Inputs: globs/paths, --manifest FILE, or '-' to read paths from stdin. A failing log is
     reported and the others go on; the exit code is the number of failed logs (capped at 125).

@@ -69,7 +69,7 @@ def train_cmd(
     profile: Optional[str] = PROFILE_OPT,
     json_out: bool = JSON_OPT,
 ) -> None:
-    """Train a terrain classifier and write it as a versioned, checksummed JSON model file."""
+    """Train a terrain classifier. Written as a versioned, checksummed JSON model file."""
     method = method.strip().lower()
     if method not in METHODS:
         raise UsageError(f"--method must be one of {', '.join(METHODS)}")
@@ -130,13 +130,13 @@ def _tuned_fields(model: TrainedModel) -> dict:
 @handle_errors
 def classify_cmd(
     logs: list[Path] = typer.Argument(..., help="Logs to classify."),
-    model_path: Path = typer.Option(..., "--model", help="Model file written by `terrainctl train`."),
+    model_path: Path = typer.Option(..., "--classifier", help="Model file written by `terrainctl train` (was --model)."),
     label_from: Optional[str] = typer.Option(None, "--label-from", help="If given, also score against these labels. " + LABEL_HELP),
     smooth: Optional[float] = typer.Option(None, "--smooth", help="Override the model's temporal smoothing (probability of staying on a terrain)."),
     profile: Optional[str] = PROFILE_OPT,
     json_out: bool = JSON_OPT,
 ) -> None:
-    """Label each segment of each log (per side for TIC), with scores, "unknown" and a summary."""
+    """Label each segment of each log with a terrain. Per side for TIC, with scores, "unknown" and a summary."""
     model = TrainedModel.from_doc(load_model_doc(model_path))
     _check_smooth(smooth)
     if smooth is not None:

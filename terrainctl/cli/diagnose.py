@@ -102,7 +102,7 @@ def diagnose_cmd(
     profile: Optional[str] = PROFILE_OPT,
     msg_dir: Optional[Path] = MSG_DIR_OPT,
 ) -> None:
-    """Compare a model with measurements, show where it fails, name the missing effect."""
+    """Compare a model with measurements and name the missing effect. Shows where the model fails."""
     if model not in MODELS:
         raise UsageError(f"--model must be one of {', '.join(MODELS)}, not {model!r}")
     if bootstrap < 0 or replicates < 1 or max_steps < 1:
@@ -148,7 +148,7 @@ def effects_cmd(
     effects_file: Optional[list[Path]] = typer.Option(None, "--effects-file", help="Also list the effects of this file."),
     json_out: bool = JSON_OPT,
 ) -> None:
-    """List the effect registry with equations, parameters and the data columns terms can use."""
+    """List the effects diagnose can add. With equations, parameters and the data columns terms can use."""
     from ..diagnose import list_effects
     from ..diagnose.adapters import MCR_COLUMNS, TESTBED_COLUMNS
     effs = list_effects(model, [str(f) for f in (effects_file or [])])

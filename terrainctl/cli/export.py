@@ -25,7 +25,7 @@ def export_cmd(
     profile: Optional[str] = PROFILE_OPT,
     msg_dir: Optional[Path] = MSG_DIR_OPT,
 ) -> None:
-    """Write the channels aligned on one time base (no extrapolation, gaps left as NaN)."""
+    """Write the channels aligned on one time base. No extrapolation; gaps are left as NaN."""
     log = load_log(logs, profile, msg_dir)
     names = [c.strip() for c in channels.split(",") if c.strip()] if channels else \
         sorted(n for n, c in log.channels.items() if not c.is_label)

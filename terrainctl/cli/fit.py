@@ -69,7 +69,7 @@ def fit_cmd(
     wheel_width: Optional[float] = typer.Option(None, "--wheel-width", help="Wheel width b (m); default from the profile/sidecar."),
     torque_constant: Optional[float] = typer.Option(None, "--torque-constant", help="Torque from motor_current: T = kt (I - I0), kt in N*m/A."),
     current_offset: float = typer.Option(0.0, "--current-offset", help="I0 (A) for --torque-constant."),
-    calibrate: Optional[Path] = typer.Option(None, "--calibrate", help="drawbar: fit K1..K3 on these logs and save the calibration JSON here."),
+    calibrate: Optional[Path] = typer.Option(None, "--save-calibration", help="drawbar: fit K1..K3 on these logs and save the calibration JSON here (was --calibrate)."),
     calibration: Optional[Path] = typer.Option(None, "--calibration", help="drawbar: apply a saved calibration JSON."),
     slip_min: float = typer.Option(0.0, "--slip-min", help="Keep samples with slip >= this."),
     slip_max: float = typer.Option(0.95, "--slip-max", help="Keep samples with slip <= this."),
@@ -77,7 +77,7 @@ def fit_cmd(
     known: Optional[str] = typer.Option(None, "--known", help="soil wong-reece: hold known parameters fixed, e.g. n=0.79,k_c=102,k_phi=5301 (soil-table units: n, k_c kN/m^(n+1) with k_phi kN/m^(n+2), k m, c1, c2; not c, phi)."),
     pressure_sinkage: Optional[str] = typer.Option(None, "--pressure-sinkage", help="soil wong-reece: hold n, k_c, k_phi fixed at this soil-table entry (e.g. lete_sand); --known entries override it."),
 ) -> None:
-    """Fit a model to logs: MCR curves (mcr), soil c and phi (soil), drawbar pull (drawbar)."""
+    """Fit MCR curves, soil c and phi, or drawbar pull to logs. Models: MCR curves (mcr), soil c and phi (soil), drawbar pull (drawbar)."""
     if model not in MODELS:
         raise UsageError(f"--model must be one of {', '.join(MODELS)}, not {model!r}")
     if method not in ("linearized", "wong-reece"):

@@ -120,7 +120,7 @@ def run_fit_soil(runs: list[Log], opts: FitOptions) -> None:
 
 def run_fit_drawbar(runs: list[Log], opts: FitOptions) -> None:
     if opts.calibrate is not None and opts.calibration is not None:
-        raise UsageError("give either --calibrate FILE (fit and save) or --calibration FILE (apply), not both")
+        raise UsageError("give either --save-calibration FILE (fit and save) or --calibration FILE (apply), not both")
     s = _samples(runs, opts, min_samples=4)
     r = s.wheel.radius
     if opts.calibration is not None:

@@ -23,7 +23,7 @@ def info_cmd(
     msg_dir: Optional[Path] = MSG_DIR_OPT,
     json_out: bool = JSON_OPT,
 ) -> None:
-    """Format, duration, topics, mapped channels (unit, count, rate, span, NaNs), time base, warnings."""
+    """Show what a log holds. Format, duration, topics, mapped channels (unit, count, rate, span, NaNs), time base, warnings."""
     log = load_log(logs, profile, msg_dir)
     s = summarize(log)
     if json_out:
@@ -54,7 +54,7 @@ def _fmt(x: float | None) -> str:
 @app.command("profiles")
 @handle_errors
 def profiles_cmd(json_out: bool = JSON_OPT) -> None:
-    """List the built-in profiles (use one with --profile NAME, or give a TOML file)."""
+    """List the built-in profiles. Use one with --profile NAME, or give a TOML file."""
     profs = builtin_profiles()
     if json_out:
         emit_json([{"name": p.name, "kind": p.kind, "description": p.description,

@@ -18,11 +18,11 @@ from .common import JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_errors
 def report_cmd(
     logs: list[Path] = typer.Argument(..., help="Logs to report on (CSV files sharing a run number form one run)."),
     output: Path = typer.Option(..., "--output", "-o", help="HTML file to write (figures embedded; written atomically)."),
-    model: Optional[list[str]] = typer.Option(None, "--model", "-m", help="Only these analyses: mcr | soil | drawbar | classify | diagnose (repeatable; default: all the data allow)."),
+    model: Optional[list[str]] = typer.Option(None, "--analyses", "-a", help="Only these analyses: mcr | soil | drawbar | classify | diagnose (repeatable; default: all the data allow)."),
     classifier: Optional[Path] = typer.Option(None, "--classifier", help="Model file from `terrainctl train`: adds the classification section."),
     diagnose: Optional[list[str]] = typer.Option(None, "--diagnose", help="Add the diagnose section for this model: mcr | soil | drawbar (repeatable)."),
     with_effects: Optional[list[str]] = typer.Option(None, "--with", help="Diagnose: add this effect and show before/after (repeatable)."),
-    calibration: Optional[Path] = typer.Option(None, "--calibration", help="Drawbar K1..K3 file (from `fit --model drawbar --calibrate`); default: calibrate on these logs, in-sample."),
+    calibration: Optional[Path] = typer.Option(None, "--calibration", help="Drawbar K1..K3 file (from `fit --model drawbar --save-calibration`); default: calibrate on these logs, in-sample."),
     markdown: Optional[Path] = typer.Option(None, "--markdown", help="Also write DIR/report.md and DIR/img/*.png."),
     title: str = typer.Option("", "--title", help="Report title (default: from the run names)."),
     wheel_radius: Optional[float] = typer.Option(None, "--wheel-radius", help="Wheel radius r (m) for soil/drawbar; default from the profile/sidecar."),
@@ -31,7 +31,7 @@ def report_cmd(
     msg_dir: Optional[Path] = MSG_DIR_OPT,
     json_out: bool = JSON_OPT,
 ) -> None:
-    """Write a report: data overview, MCR curves, c and phi, drawbar pull, classification, diagnose."""
+    """Write an HTML report of the analyses the data allow. Data overview, MCR curves, c and phi, drawbar pull, classification, diagnose."""
     from ..report import ReportOptions, build_report, write_html, write_markdown
     from ..report.build import validate
 

@@ -38,10 +38,10 @@ def parse_speeds(values: list[str] | None) -> list[float] | None:
 
 
 DESCRIPTIONS = {
-    "vfr": "VFR: straight line at constant speed with a sinusoidal rate-of-turn command whose "
+    "vfr": "VFR: straight line with a sinusoidal rate-of-turn command. Constant speed, the command's "
            "period shrinks, T = T0 - k dt (Ojeda et al. Eq 4).",
-    "fsp": "FSP: fast spiral path, rate of turn stepped up with short holds (left, then right).",
-    "spiral": "Proof-of-concept spiral: rate raised every 5 s at 0.2 m/s (P2AT default).",
+    "fsp": "FSP: fast spiral path with the rate of turn stepped up. Short holds, left then right.",
+    "spiral": "Proof-of-concept spiral: rate raised every 5 s. At 0.2 m/s (P2AT default).",
 }
 
 

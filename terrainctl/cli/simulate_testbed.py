@@ -19,7 +19,7 @@ def _effect_help() -> str:
     return "; ".join(parts) + "; noise:level=1"
 
 
-HELP = ("Single-wheel testbed runs (slip sweeps at load steps) through the Wong–Reece model.\n\n"
+HELP = ("Single-wheel testbed runs through the Wong–Reece model. Slip sweeps at load steps.\n\n"
         "Channels: normal_load, wheel_torque, sinkage, wheel_omega, carriage_speed, drawbar_pull, "
         "motor_current, motor_temperature, run (one run per --load). Effects (defaults shown): "
         + _effect_help() + ".")

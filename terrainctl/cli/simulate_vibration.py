@@ -39,7 +39,7 @@ def simulate_vibration_cmd(
     seed: int = SEED_OPT,
     effect: Optional[list[str]] = EFFECT_OPT,
 ) -> None:
-    """Vehicle vibration over terrain profiles through the 3-DOF model (Collins & Coyle 2008).
+    """Vehicle vibration over terrain profiles. Through the 3-DOF model (Collins & Coyle 2008).
 
     Effects: noise:level=K (scale the sensor noise, 0 = none), model-error:level=E (drive the
     simulation with coefficients perturbed by up to E, e.g. 0.15)."""

@@ -48,7 +48,7 @@ class ReportOptions:
     title: str = ""
     wheel_radius: float | None = None
     wheel_width: float | None = None
-    calibration: Path | None = None   # drawbar K1..K3 file from `fit --model drawbar --calibrate`
+    calibration: Path | None = None   # drawbar K1..K3 file from `fit --model drawbar --save-calibration`
     extra: dict = field(default_factory=dict)
 
 
@@ -56,11 +56,11 @@ def validate(opts: ReportOptions) -> None:
     if opts.models is not None:
         bad = [m for m in opts.models if m not in ANALYSES]
         if bad:
-            raise UsageError(f"--model {bad[0]!r}: choose from {', '.join(ANALYSES)}")
+            raise UsageError(f"--analyses {bad[0]!r}: choose from {', '.join(ANALYSES)}")
         if "classify" in opts.models and opts.classifier is None:
-            raise UsageError("--model classify needs --classifier MODEL.json")
+            raise UsageError("--analyses classify needs --classifier MODEL.json")
         if "diagnose" in opts.models and not opts.diagnose_models:
-            raise UsageError("--model diagnose needs --diagnose mcr|soil|drawbar")
+            raise UsageError("--analyses diagnose needs --diagnose mcr|soil|drawbar")
     bad = [m for m in opts.diagnose_models if m not in ("mcr", "soil", "drawbar")]
     if bad:
         raise UsageError(f"--diagnose {bad[0]!r}: choose from mcr, soil, drawbar")
