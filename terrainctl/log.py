@@ -184,3 +184,18 @@ def resample(c: Channel, tb: np.ndarray) -> np.ndarray:
     vals = np.interp(tb, c.t, c.v.astype(np.float64))
     vals[bad] = np.nan
     return vals
+
+
+def run_labels(log: Log) -> list[str]:
+    """The runs a log holds: the distinct values of its ``run`` channel in order of appearance
+    (a testbed log holds one run per load), else the log itself as one run. fit, diagnose and
+    report count runs this way."""
+    c = log.channels.get("run")
+    if c is None or not c.n:
+        return [log.label]
+    labels = [str(v) for v in c.v if v is not None and str(v) != ""]
+    return list(dict.fromkeys(labels)) or [log.label]
+
+
+def count_runs(logs: list[Log]) -> int:
+    return sum(len(run_labels(log)) for log in logs)

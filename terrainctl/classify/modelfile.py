@@ -16,6 +16,7 @@ from typing import Any
 
 from ..errors import ModelFileError
 from ..io.atomic import write_text_atomic
+from ..formatting import value_text
 
 SCHEMA = "terrainctl.classifier"
 VERSION = 1
@@ -44,9 +45,10 @@ def validate_doc(doc: Any, where: str) -> dict[str, Any]:
     if not isinstance(doc, dict):
         raise ModelFileError(f"{where}: not a terrainctl classifier model (not a JSON object)")
     if doc.get("schema") != SCHEMA:
-        raise ModelFileError(f"{where}: not a terrainctl classifier model (schema {doc.get('schema')!r})")
+        raise ModelFileError(f"{where}: not a terrainctl classifier model (schema {value_text(doc.get('schema'))}, "
+                             f"expected {SCHEMA!r})")
     if doc.get("version") != VERSION:
-        raise ModelFileError(f"{where}: unsupported model version {doc.get('version')!r} (this terrainctl reads {VERSION})")
+        raise ModelFileError(f"{where}: unsupported model version {value_text(doc.get('version'))} (this terrainctl reads {VERSION})")
     missing = [k for k in REQUIRED if k not in doc]
     if missing:
         raise ModelFileError(f"{where}: model file lacks {', '.join(missing)}")

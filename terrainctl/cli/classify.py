@@ -155,6 +155,7 @@ def classify_cmd(
     if json_out:
         emit_json(out)
         return
+    typer.echo(f"run\t{'start (s)':>9}\t{'end (s)':>9}\tside\tlabel")
     for s in segments:
         typer.echo(f"{s['run']}\t{s['start_s']:9.2f}\t{s['end_s']:9.2f}\t{s['side']}\t{s['label']}")
     typer.echo("summary: " + ", ".join(f"{k} {v:.1%}" for k, v in out["summary"].items()))

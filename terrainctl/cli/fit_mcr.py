@@ -82,6 +82,9 @@ def _print_human(res: McrResult) -> None:
                       + ("" if ex.get("identifiable", True) else " [not identified]"))
 
 
+MAX_PLOTTED_RUNS = 6   # segment figures for the first runs
+
+
 def run_fit_mcr(runs: list[Log], opts: FitOptions) -> None:
     if opts.side not in ("both", "l", "r"):
         raise UsageError(f"--side must be both, l or r for --model mcr, not {opts.side!r}")
@@ -94,8 +97,9 @@ def run_fit_mcr(runs: list[Log], opts: FitOptions) -> None:
         write_table(res.log_table(), log_table_path(out))
         info(f"wrote per-segment features to {out} and per-log features to {log_table_path(out)}")
     if opts.plot_dir is not None:
-        from ..mcr.plots import write_plots
-        paths = write_plots(res, Path(opts.plot_dir))
+        from ..report.figures import write_figures
+        from ..report.mcr_figures import mcr_figures
+        paths = write_figures(mcr_figures(res, MAX_PLOTTED_RUNS, segment_names="run"), opts.plot_dir)
         info(f"wrote {len(paths)} figure(s) to {opts.plot_dir}")
     if opts.json:
         emit_json(res.to_dict())

@@ -15,6 +15,7 @@ from ..terramechanics.linearized import estimate_linearized, running_estimate
 from ..terramechanics.samples import TestbedSamples, concat_samples, testbed_samples
 from .common import emit_json, info, stdout_console
 from .fit import FitOptions
+from ..formatting import counts_text
 
 
 def _samples(runs: list[Log], opts: FitOptions, min_samples: int) -> TestbedSamples:
@@ -25,7 +26,7 @@ def _samples(runs: list[Log], opts: FitOptions, min_samples: int) -> TestbedSamp
     s = concat_samples(parts)
     if s.n < min_samples:
         raise NotEnoughDataError(f"{s.n} valid testbed samples of {s.n_total} (need {min_samples}); "
-                                 f"dropped by reason: {s.dropped}")
+                                 f"dropped: {counts_text(s.dropped)}")
     return s
 
 
@@ -97,7 +98,7 @@ def run_fit_soil(runs: list[Log], opts: FitOptions) -> None:
             out["plots"] = [str(p)]
             info(f"wrote {p}")
     if s.n_dropped:
-        info(f"kept {s.n_kept} of {s.n_total} samples ({s.dropped})")
+        info(f"kept {s.n_kept} of {s.n_total} samples (dropped: {counts_text(s.dropped)})")
     if opts.json:
         emit_json(out)
         return

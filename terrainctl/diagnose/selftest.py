@@ -139,7 +139,7 @@ class SelftestReport:
                  f"({sum(v != 'no-missing-effect' for v in self.null_verdicts)}/{len(self.null_verdicts)}; "
                  "target <= 5 %)"]
         for k, got in self.recovery.items():
-            wrong = sorted({str(g) for g in got if g != k})
+            wrong = sorted({"no effect" if g is None else str(g) for g in got if g != k})
             lines.append(f"  recovery of {k:<20} {self.recovery_rate(k):.0%}"
                          + (f"  (otherwise: {', '.join(wrong)})" if wrong else ""))
         lines.extend(f"  note: {n}" for n in self.notes)
@@ -178,6 +178,6 @@ def run_selftest(model: str, replicates: int = 5, seed: int = 0,
             logs, akw = case(20_000 + 1000 * k + 97 * seed + r, plant)
             res = diagnose(logs, model, effects_files=effects_files, max_steps=1, seed=seed, **akw)
             got.append(res.effect)
-            say(f"{plant} {r + 1}/{replicates}: named {res.effect}")
+            say(f"{plant} {r + 1}/{replicates}: named {res.effect or 'no effect'}")
         recovery[plant] = got
     return SelftestReport(model, replicates, null, recovery, time.time() - t0, notes)

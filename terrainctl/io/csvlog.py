@@ -20,6 +20,7 @@ from ..errors import InputError
 from ..log import Log
 from .atomic import atomic_path
 from .profiles import Mapping, Profile
+from ..formatting import value_text
 
 TIME_COLUMNS_S = ("t", "time", "__time", "time_s", "timestamp")
 TIME_COLUMNS_NS = ("%time",)
@@ -81,7 +82,7 @@ def _check_time(t: np.ndarray, path: Path, name: str) -> None:
         raise InputError(f"{path}: time goes backwards in column {name!r} at line {row}")
     if np.any(dt == 0):
         row = int(np.argmax(dt == 0)) + 3
-        raise InputError(f"{path}: duplicate timestamp {t[row - 2]!r} in column {name!r} at line {row}")
+        raise InputError(f"{path}: duplicate timestamp {value_text(t[row - 2])} in column {name!r} at line {row}")
 
 
 def _mappings_for(columns: list[str], profile: Profile) -> list[Mapping]:

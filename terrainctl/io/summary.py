@@ -25,12 +25,54 @@ def plausibility_warnings(log: Log) -> list[str]:
         med = float(np.nanmedian(az.v))
         if 0.5 < abs(med) < 1.5:
             out.append(f"accel_z median {med:.2f}: the source is probably in g (set unit = \"g\")")
-    for c in log.channels.values():
-        gaps = c.gaps()
-        if gaps:
-            longest = max(b - a for a, b in gaps)
-            out.append(f"{c.name}: {len(gaps)} gap(s) in the data, longest {longest:.3g} s "
-                       "(not interpolated)")
+    out.extend(gap_warnings(log))
+    return out
+
+
+MAX_GAP_LINES = 5
+
+
+def _separates_runs(run: Any, a: float, b: float) -> bool:
+    """True when the ``run`` label before the gap (at ``a``) differs from the one after (``b``):
+    the pause between two testbed runs, not missing data."""
+    if run is None or run.n < 2:
+        return False
+    i = int(np.searchsorted(run.t, a, side="right")) - 1
+    j = int(np.searchsorted(run.t, b, side="left"))
+    return 0 <= i < run.n and j < run.n and run.v[i] != run.v[j]
+
+
+def _clusters(gaps: list[tuple[float, float, str]]) -> list[tuple[float, float, list[str]]]:
+    """Gaps of several channels that overlap in time, as one (start, longest, channels): the
+    same pause ends a 100 Hz and a 10 Hz channel at different stamps."""
+    out: list[list] = []
+    for a, b, name in sorted(gaps):
+        if out and a < out[-1][3]:
+            cur = out[-1]
+            cur[1], cur[3] = max(cur[1], b - a), max(cur[3], b)
+            cur[2].append(name)
+        else:
+            out.append([a, b - a, [name], b])
+    return [(a, longest, names) for a, longest, names, _ in out]
+
+
+def gap_warnings(log: Log) -> list[str]:
+    """One warning per gap: a gap that several channels share (the logger paused) is one
+    warning naming them, and a pause where the run label changes is no warning at all."""
+    run = log.channels.get("run")
+    gaps = [(a, b, c.name) for c in log.channels.values() for a, b in c.gaps()
+            if not _separates_runs(run, a, b)]
+    clusters = _clusters(gaps)
+    n_channels = len(log.channels)
+    out = []
+    for a, longest, names in clusters[:MAX_GAP_LINES]:
+        names = sorted(set(names))
+        where = (f"all {n_channels} channels" if len(names) == n_channels > 1 else ", ".join(names))
+        out.append(f"gap of {longest:.3g} s in the data at t = {a:.6g} s ({where}; not interpolated)")
+    rest = clusters[MAX_GAP_LINES:]
+    if rest:
+        out.append(f"{len(rest)} more gap(s) in the data, longest {max(g[1] for g in rest):.3g} s "
+                   "(not interpolated)")
     return out
 
 

@@ -15,7 +15,7 @@ from typing import Callable
 
 from .. import __version__
 from ..errors import TerrainctlError, UsageError
-from ..log import Log
+from ..log import Log, count_runs
 from .model import NOTE, SKIPPED, Report, Section
 from .overview import overview_section
 
@@ -124,4 +124,4 @@ def build_report(runs: list[Log], opts: ReportOptions | None = None) -> Report:
                            + (f" and {len(runs) - 3} more" if len(runs) > 3 else ""))
     now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     return Report(title=title, inputs=[list(r.paths) for r in runs], sections=sections,
-                  generated=now, version=__version__)
+                  generated=now, version=__version__, n_runs=count_runs(runs))

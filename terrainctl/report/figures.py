@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import re
+from pathlib import Path
 from typing import Iterable
 
 import numpy as np
@@ -66,6 +67,19 @@ def render(fig: Figure, name: str, caption: str, alt: str = "") -> FigureBlock:
     fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
     return FigureBlock(name=safe_name(name), caption=caption.strip(), png=buf.getvalue(),
                        alt=alt or _short(caption))
+
+
+def write_figures(figures: list[FigureBlock], out_dir: str | Path) -> list[Path]:
+    """Write each figure's PNG as DIR/<name>.png (atomically; the folder is created)."""
+    from ..io.atomic import atomic_path
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for f in figures:
+        with atomic_path(out / f"{f.name}.png") as tmp:
+            tmp.write_bytes(f.png)
+        paths.append(out / f"{f.name}.png")
+    return paths
 
 
 def _short(text: str, limit: int = 140) -> str:

@@ -72,8 +72,10 @@ class Report:
     sections: list[Section]
     generated: str = ""
     version: str = ""
+    n_runs: int = 0      # runs as fit and diagnose count them (a testbed log holds several)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"title": self.title, "inputs": self.inputs, "generated": self.generated,
+        return {"title": self.title, "inputs": self.inputs, "n_runs": self.n_runs,
+                "generated": self.generated,
                 "version": self.version, "sections": [s.to_dict() for s in self.sections],
                 "figures": sum(len(s.all_figures()) for s in self.sections)}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..io.summary import summarize
-from ..log import Log
+from ..log import Log, count_runs
 from .figures import MAX_POINTS, mark_categorical, new_figure, render, thin
 from .model import Section, Table
 
@@ -22,6 +22,13 @@ def _fmt(x: float | None, spec: str = ".4g") -> str:
     return "-" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
 
 
+def _runs_caption(logs: list[Log]) -> str:
+    n = count_runs(logs)
+    if n == len(logs):
+        return f"{n} run{'s' if n != 1 else ''} in this report."
+    return f"{len(logs)} log{'s' if len(logs) != 1 else ''} holding {n} runs in this report."
+
+
 def overview_section(runs: list[Log]) -> Section:
     sec = Section(key="overview", title="Data overview")
     summaries = [summarize(log) for log in runs]
@@ -31,7 +38,7 @@ def overview_section(runs: list[Log]) -> Section:
                      s["profile"] or "-", len(s["channels"]), len(s["warnings"])])
     sec.tables.append(Table(["run", "format", "duration (s)", "time base", "profile",
                              "channels", "warnings"], rows,
-                            caption=f"{len(runs)} run(s) in this report."))
+                            caption=_runs_caption(runs)))
     for i, (log, s) in enumerate(zip(runs, summaries)):
         sub = _run_subsection(i, log, s)
         # Several runs: fold each run's details so the analyses stay near the top; a run

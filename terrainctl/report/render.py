@@ -89,8 +89,16 @@ def to_html(report: Report) -> str:
         "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
         f"<title>{_esc(report.title)}</title><style>{_CSS}</style></head><body>\n"
         f"<h1>{_esc(report.title)}</h1>\n<p class=\"meta\">terrainctl {_esc(report.version)}, "
-        f"generated {_esc(report.generated)}; {len(report.inputs)} run(s).</p>\n"
+        f"generated {_esc(report.generated)}; {_runs_text(report)}.</p>\n"
         f"<nav><ol>{toc}</ol></nav>\n{body}\n</body></html>\n")
+
+
+def _runs_text(report: Report) -> str:
+    """"8 runs in 1 log": runs counted as fit and diagnose count them."""
+    logs = len(report.inputs)
+    runs = report.n_runs or logs
+    return (f"{runs} run{'s' if runs != 1 else ''} in {logs} log{'s' if logs != 1 else ''}"
+            if runs != logs else f"{runs} run{'s' if runs != 1 else ''}")
 
 
 def write_html(report: Report, path: str | Path) -> None:
@@ -135,7 +143,7 @@ def to_markdown(report: Report) -> tuple[str, dict[str, bytes]]:
     fig_no = _Counter()
     parts = [f"# {report.title}", "",
              f"terrainctl {report.version}, generated {report.generated}; "
-             f"{len(report.inputs)} run(s).", ""]
+             f"{_runs_text(report)}.", ""]
     for s in report.sections:
         if s.status == SKIPPED:
             continue

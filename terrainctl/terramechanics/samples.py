@@ -14,6 +14,7 @@ import numpy as np
 from ..errors import ChannelMissingError, NotEnoughDataError, UsageError
 from ..log import Log
 from .soils import Wheel
+from ..formatting import counts_text
 
 REQUIRED = ("normal_load", "sinkage", "wheel_omega", "carriage_speed")
 
@@ -151,7 +152,7 @@ def testbed_samples(log: Log, wheel_radius: Optional[float] = None,
                        temperature=None if temp is None else temp[keep])
     if s.n < min_samples:
         raise NotEnoughDataError(f"{log.label}: {s.n} valid testbed samples of {n_total} "
-                                 f"(need {min_samples}); dropped {dropped}")
+                                 f"(need {min_samples}); dropped: {counts_text(dropped)}")
     return s
 
 
@@ -164,7 +165,8 @@ def concat_samples(parts: Sequence[TestbedSamples]) -> TestbedSamples:
     w0 = parts[0].wheel
     for p in parts[1:]:
         if not (np.isclose(p.wheel.radius, w0.radius) and np.isclose(p.wheel.width, w0.width)):
-            raise UsageError(f"logs use different wheels ({w0} vs {p.wheel}); fit them separately")
+            raise UsageError(f"logs use different wheels (r={w0.radius:g} m, b={w0.width:g} m vs "
+                              f"r={p.wheel.radius:g} m, b={p.wheel.width:g} m); fit them separately")
     # Run labels restart in every log (run01, ...): qualify them so runs stay distinct groups.
     labels = [p.label for p in parts]
     qualify = len(set(labels)) == len(labels)

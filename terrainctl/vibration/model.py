@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelFileError
+from ..formatting import value_text
 
 VEHICLE_SCHEMA = "terrainctl.vehicle_model"
 VEHICLE_VERSION = 1
@@ -117,9 +118,9 @@ def model_from_dict(d: Any, where: str = "<model>") -> VehicleModel:
     if not isinstance(d, dict):
         raise ModelFileError(f"{where}: not a JSON object")
     if d.get("schema", VEHICLE_SCHEMA) != VEHICLE_SCHEMA:
-        raise ModelFileError(f"{where}: schema {d.get('schema')!r} is not {VEHICLE_SCHEMA}")
+        raise ModelFileError(f"{where}: schema {value_text(d.get('schema'))} is not {VEHICLE_SCHEMA!r}")
     if int(d.get("version", VEHICLE_VERSION)) != VEHICLE_VERSION:
-        raise ModelFileError(f"{where}: unsupported vehicle model version {d.get('version')!r}")
+        raise ModelFileError(f"{where}: unsupported vehicle model version {value_text(d.get('version'))}")
     try:
         wb = float(d.get("wheelbase_m", 0.28))
         tr = float(d.get("track_m", 0.40))

@@ -41,8 +41,8 @@ def test_html_is_self_contained_with_captioned_images(robot_csv, tmp_path):
     assert doc["output"] == str(out)
     assert doc["figures"] == len(imgs)
     assert _sections(html)["overview"] == "ok"
-    # The gap planted in the motor currents is reported in the overview.
-    assert "motor_current_l: 1 gap(s)" in html
+    # The gap planted in the motor currents is reported in the overview, once for both channels.
+    assert "gap of 1.2 s in the data at t = 1.9 s (motor_current_l, motor_current_r; not interpolated)" in html
 
 
 def test_sections_follow_the_data(plain_csv, tmp_path):
