@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ModelFileError
-from ..io.atomic import write_text_atomic
 from ..formatting import value_text
+from ..io.atomic import write_text_atomic
 
 SCHEMA = "terrainctl.classifier"
 VERSION = 1
@@ -53,7 +53,7 @@ def validate_doc(doc: Any, where: str) -> dict[str, Any]:
     if missing:
         raise ModelFileError(f"{where}: model file lacks {', '.join(missing)}")
     if doc["method"] not in METHODS:
-        raise ModelFileError(f"{where}: unknown classifier method {doc['method']!r}")
+        raise ModelFileError(f"{where}: unknown classifier method {value_text(doc['method'])}")
     try:
         digest = hashlib.sha256(_canonical(doc)).hexdigest()
     except (TypeError, ValueError) as exc:

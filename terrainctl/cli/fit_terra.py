@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ChannelMissingError, NotEnoughDataError, UsageError
+from ..formatting import counts_text
 from ..log import Log
 from ..terramechanics import drawbar as dbm
 from ..terramechanics.estimate import estimate_wong_reece, known_parameters
@@ -15,7 +16,6 @@ from ..terramechanics.linearized import estimate_linearized, running_estimate
 from ..terramechanics.samples import TestbedSamples, concat_samples, testbed_samples
 from .common import emit_json, info, stdout_console
 from .fit import FitOptions
-from ..formatting import counts_text
 
 
 def _samples(runs: list[Log], opts: FitOptions, min_samples: int) -> TestbedSamples:

@@ -17,10 +17,10 @@ import pandas as pd
 
 from ..channels import CHANNELS
 from ..errors import InputError
+from ..formatting import value_text
 from ..log import Log
 from .atomic import atomic_path
 from .profiles import Mapping, Profile
-from ..formatting import value_text
 
 TIME_COLUMNS_S = ("t", "time", "__time", "time_s", "timestamp")
 TIME_COLUMNS_NS = ("%time",)

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import NotEnoughDataError, TerrainctlError
+from ..formatting import percent as _pct
 from ..log import Log
 from .figures import mark_categorical, new_figure, render
 from .model import Section, Table
@@ -98,14 +99,6 @@ def build(runs: list[Log], opts: Any) -> Section:
     return sec
 
 
-def _pct(x: Any) -> str:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return "-"
-    return f"{100 * v:.1f} %" if np.isfinite(v) else "-"
-
-
 def _colors(classes: list[str]) -> dict[str, Any]:
     out = {c: _PALETTE[k % len(_PALETTE)] for k, c in enumerate(classes)}
     out["unknown"] = UNKNOWN_COLOR
@@ -163,8 +156,9 @@ def _confusion_figure(conf: dict):
     ax.set_xlabel("classified as")
     ax.set_ylabel("actual terrain")
     mark_categorical(ax, "x", "y")
-    cb = fig.colorbar(im, ax=ax, shrink=0.8)
-    cb.set_label("share of the actual terrain's segments (-)")
+    cb = fig.colorbar(im, ax=ax)
+    # two lines: on one the label is longer than a small matrix is tall, and is cut off
+    cb.set_label("share of the actual\nterrain's segments (-)")
     return render(fig, "classify_confusion",
                   "Confusion matrix (counts; colour: share of each actual terrain's segments), "
                   "with the \"unknown\" column as in the chapter's Table 3.")

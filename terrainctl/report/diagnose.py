@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ..formatting import num as _f
 from ..log import Log
 from .figures import new_figure, render, thin
 from .model import NOTE, Section, Table
@@ -43,14 +44,6 @@ def _label(name: str) -> str:
 
 def applicable(runs: list[Log], opts: Any) -> str | None:
     return None if getattr(opts, "diagnose_models", ()) else "needs --diagnose MODEL"
-
-
-def _f(x: Any, spec: str = ".3g") -> str:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return "-"
-    return format(v, spec) if math.isfinite(v) else "-"
 
 
 def build(runs: list[Log], opts: Any) -> Section:

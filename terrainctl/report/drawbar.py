@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import NotEnoughDataError
+from ..formatting import num
 from ..log import Log
 from .figures import new_figure, render, thin
 from .model import Section, Table
@@ -23,12 +24,8 @@ def applicable(runs: list[Log], opts: Any) -> str | None:
     return "needs testbed channels with a measured drawbar_pull"
 
 
-def _f(x: Any, spec: str = ".3f") -> str:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return "-"
-    return format(v, spec) if np.isfinite(v) else "-"
+def _f(x, spec: str = ".3f") -> str:
+    return num(x, spec)
 
 
 def build(runs: list[Log], opts: Any) -> Section:

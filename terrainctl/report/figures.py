@@ -56,13 +56,103 @@ def unlabelled_axes(fig: Figure) -> list[str]:
     return problems
 
 
+def _texts(fig: Figure) -> list:
+    """Every visible, non-empty text of ``fig``: titles, axis labels, shown tick labels,
+    legends, colour-bar labels, annotations."""
+    texts = set(fig.texts) | {t for leg in fig.legends for t in leg.get_texts()}
+    for ax in fig.axes:
+        if ax.get_visible():
+            texts |= _shown_ticks(ax) | set(ax.texts) | _axis_texts(ax) | _legend_texts(ax)
+    return [t for t in texts if t is not None and t.get_visible() and t.get_text().strip()]
+
+
+def _shown_ticks(ax) -> set:
+    out = set()
+    for axis in (ax.xaxis, ax.yaxis):
+        lo, hi = sorted(axis.get_view_interval())
+        for tick in axis.get_major_ticks() + axis.get_minor_ticks():
+            if lo - 1e-9 * abs(hi - lo) <= tick.get_loc() <= hi + 1e-9 * abs(hi - lo):
+                out |= {tick.label1, tick.label2}
+    return {t for t in out if t.get_visible() and t.get_text().strip()}
+
+
+def _axis_texts(ax) -> set:
+    return {ax.xaxis.label, ax.yaxis.label, ax.title, ax._left_title, ax._right_title,
+            ax.xaxis.get_offset_text(), ax.yaxis.get_offset_text()}
+
+
+def _legend_texts(ax) -> set:
+    leg = ax.get_legend()
+    return set(leg.get_texts()) | {leg.get_title()} if leg is not None else set()
+
+
+def text_problems(fig: Figure) -> list[str]:
+    """Text cut off at the figure's edge, and tick labels of one axis that run into each other
+    (matplotlib's drawn extents against the figure's box)."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    box = fig.bbox
+    problems = []
+    for t in _texts(fig):
+        ext = t.get_window_extent(renderer)
+        if ext.width == 0 and ext.height == 0:
+            continue
+        if ext.x0 < box.x0 - 1 or ext.y0 < box.y0 - 1 or ext.x1 > box.x1 + 1 or ext.y1 > box.y1 + 1:
+            problems.append(f"text {t.get_text()!r} is cut off at the figure's edge")
+    for i, ax in enumerate(fig.axes):
+        if not ax.get_visible() or not ax.axison:
+            continue
+        shown = _shown_ticks(ax)
+        for which, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
+            labels = [t for t in axis.get_ticklabels() if t in shown]
+            if _overlapping([t.get_window_extent(renderer) for t in labels], which):
+                problems.append(f"axes {i}: {which} tick labels overlap")
+    return problems
+
+
+def _overlapping(exts: list, which: str) -> bool:
+    exts = sorted(exts, key=lambda e: e.x0 if which == "x" else e.y0)
+    return any(a.overlaps(b) for a, b in zip(exts, exts[1:]))
+
+
+def unclutter_ticks(fig: Figure, tries: int = 4) -> None:
+    """Where the tick labels of a numeric axis run into each other (long labels such as
+    0.0496 on a narrow panel), show fewer ticks; on a categorical axis, slant the names."""
+    from matplotlib.ticker import MaxNLocator
+    for _ in range(tries):
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        crowded = []
+        for ax in fig.axes:
+            if not ax.get_visible() or not ax.axison:
+                continue
+            shown = _shown_ticks(ax)
+            for which, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
+                labels = [t for t in axis.get_ticklabels() if t in shown]
+                if _overlapping([t.get_window_extent(renderer) for t in labels], which):
+                    crowded.append((ax, which, axis, len(labels)))
+        if not crowded:
+            return
+        for ax, which, axis, n in crowded:
+            if which in getattr(ax, _CATEGORICAL_ATTR, set()):
+                ax.tick_params(axis=which, labelrotation=30 if which == "x" else 0)
+                continue
+            # halve the tick count on each try (steps without 2.5: those need a longer label;
+            # min_n_ticks=1, else the locator falls back to a finer step to show two ticks)
+            nbins = max(1, (getattr(axis, "_terrainctl_nbins", None) or n) // 2)
+            axis._terrainctl_nbins = nbins
+            axis.set_major_locator(MaxNLocator(nbins=nbins, steps=[1, 2, 5, 10], min_n_ticks=1))
+
+
 def render(fig: Figure, name: str, caption: str, alt: str = "") -> FigureBlock:
-    """Encode ``fig`` as PNG; refuses a figure without a caption or without axis units."""
+    """Encode ``fig`` as PNG; refuses a figure without a caption or without axis units, and
+    thins tick labels that would run together."""
     if not caption.strip():
         raise ValueError(f"figure {name!r} has no caption")
     problems = unlabelled_axes(fig)
     if problems:
         raise ValueError(f"figure {name!r}: " + "; ".join(problems))
+    unclutter_ticks(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
     return FigureBlock(name=safe_name(name), caption=caption.strip(), png=buf.getvalue(),

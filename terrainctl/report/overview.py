@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..formatting import num as _fmt
 from ..io.summary import summarize
 from ..log import Log, count_runs
 from .figures import MAX_POINTS, mark_categorical, new_figure, render, thin
@@ -16,10 +17,6 @@ _QUANTITY = {"rad/s": "angular rate", "A": "current", "m/s": "speed", "N": "forc
              "N*m": "torque", "m": "length", "m/s^2": "acceleration", "degC": "temperature",
              "V": "voltage"}
 _MAX_LINES = 6
-
-
-def _fmt(x: float | None, spec: str = ".4g") -> str:
-    return "-" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
 
 
 def _runs_caption(logs: list[Log]) -> str:

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import NotEnoughDataError, TerrainctlError
+from ..formatting import interval as _ci, num as _fmt
 from ..log import Log
 from ..terramechanics.samples import REQUIRED, concat_samples, testbed_samples
 from .figures import new_figure, render, thin
@@ -58,20 +59,6 @@ def truth_soils(runs: list[Log]) -> dict[str, dict]:
             out[str(truth.get("soil_name") or soil.get("name") or log.label)] = {
                 **soil, "c1": truth.get("c1"), "c2": truth.get("c2")}
     return out
-
-
-def _fmt(x: Any, spec: str = ".3g") -> str:
-    try:
-        f = float(x)
-    except (TypeError, ValueError):
-        return "-"
-    return format(f, spec) if np.isfinite(f) else "-"
-
-
-def _ci(pair: Any, spec: str = ".3g") -> str:
-    if not pair or len(pair) != 2:
-        return "-"
-    return f"[{_fmt(pair[0], spec)}, {_fmt(pair[1], spec)}]"
 
 
 def build(runs: list[Log], opts: Any) -> Section:

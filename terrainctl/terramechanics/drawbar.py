@@ -21,6 +21,7 @@ from typing import Any, Optional
 import numpy as np
 
 from ..errors import InputError, ModelFileError, NotEnoughDataError
+from ..formatting import value_text
 from .linearized import theta_m_of
 
 CALIBRATION_FORMAT = "terrainctl-drawbar-calibration"
@@ -144,7 +145,7 @@ def load_calibration(path: str | Path) -> DrawbarCalibration:
     if not isinstance(doc, dict) or doc.get("format") != CALIBRATION_FORMAT:
         raise ModelFileError(f"{p}: not a drawbar calibration (format must be {CALIBRATION_FORMAT!r})")
     if doc.get("version") != CALIBRATION_VERSION:
-        raise ModelFileError(f"{p}: calibration version {doc.get('version')!r} is not supported "
+        raise ModelFileError(f"{p}: calibration version {value_text(doc.get('version'))} is not supported "
                              f"(expected {CALIBRATION_VERSION})")
     body = {k: v for k, v in doc.items() if k != "sha256"}
     try:

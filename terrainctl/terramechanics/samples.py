@@ -12,9 +12,9 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from ..errors import ChannelMissingError, NotEnoughDataError, UsageError
+from ..formatting import counts_text
 from ..log import Log
 from .soils import Wheel
-from ..formatting import counts_text
 
 REQUIRED = ("normal_load", "sinkage", "wheel_omega", "carriage_speed")
 
