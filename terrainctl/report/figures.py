@@ -99,6 +99,15 @@ def text_problems(fig: Figure) -> list[str]:
             continue
         if ext.x0 < box.x0 - 1 or ext.y0 < box.y0 - 1 or ext.x1 > box.x1 + 1 or ext.y1 > box.y1 + 1:
             problems.append(f"text {t.get_text()!r} is cut off at the figure's edge")
+    problems += [f"axes {i}: {which} tick labels overlap" for i, _, which, _, _ in _crowded(fig)]
+    return problems
+
+
+def _crowded(fig: Figure) -> list[tuple]:
+    """(index, axes, "x"/"y", axis, shown labels) of each axis whose tick labels overlap
+    (the figure must have been drawn)."""
+    renderer = fig.canvas.get_renderer()
+    out = []
     for i, ax in enumerate(fig.axes):
         if not ax.get_visible() or not ax.axison:
             continue
@@ -106,8 +115,8 @@ def text_problems(fig: Figure) -> list[str]:
         for which, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
             labels = [t for t in axis.get_ticklabels() if t in shown]
             if _overlapping([t.get_window_extent(renderer) for t in labels], which):
-                problems.append(f"axes {i}: {which} tick labels overlap")
-    return problems
+                out.append((i, ax, which, axis, len(labels)))
+    return out
 
 
 def _overlapping(exts: list, which: str) -> bool:
@@ -121,19 +130,10 @@ def unclutter_ticks(fig: Figure, tries: int = 4) -> None:
     from matplotlib.ticker import MaxNLocator
     for _ in range(tries):
         fig.canvas.draw()
-        renderer = fig.canvas.get_renderer()
-        crowded = []
-        for ax in fig.axes:
-            if not ax.get_visible() or not ax.axison:
-                continue
-            shown = _shown_ticks(ax)
-            for which, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
-                labels = [t for t in axis.get_ticklabels() if t in shown]
-                if _overlapping([t.get_window_extent(renderer) for t in labels], which):
-                    crowded.append((ax, which, axis, len(labels)))
+        crowded = _crowded(fig)
         if not crowded:
             return
-        for ax, which, axis, n in crowded:
+        for _, ax, which, axis, n in crowded:
             if which in getattr(ax, _CATEGORICAL_ATTR, set()):
                 ax.tick_params(axis=which, labelrotation=30 if which == "x" else 0)
                 continue
