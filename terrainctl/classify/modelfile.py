@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ModelFileError
+from ..formatting import value_text
 from ..io.atomic import write_text_atomic
 
 SCHEMA = "terrainctl.classifier"
@@ -48,14 +49,15 @@ def validate_doc(doc: Any, where: str) -> dict[str, Any]:
     if not isinstance(doc, dict):
         raise ModelFileError(f"{where}: not a terrainctl classifier model (not a JSON object)")
     if doc.get("schema") != SCHEMA:
-        raise ModelFileError(f"{where}: not a terrainctl classifier model (schema {doc.get('schema')!r})")
+        raise ModelFileError(f"{where}: not a terrainctl classifier model (schema {value_text(doc.get('schema'))}, "
+                             f"expected {SCHEMA!r})")
     if doc.get("version") != VERSION or type(doc.get("version")) is not int:
-        raise ModelFileError(f"{where}: unsupported model version {doc.get('version')!r} (this terrainctl reads {VERSION})")
+        raise ModelFileError(f"{where}: unsupported model version {value_text(doc.get('version'))} (this terrainctl reads {VERSION})")
     missing = [k for k in REQUIRED if k not in doc]
     if missing:
         raise ModelFileError(f"{where}: model file lacks {', '.join(missing)}")
     if doc["method"] not in METHODS:
-        raise ModelFileError(f"{where}: unknown classifier method {doc['method']!r}")
+        raise ModelFileError(f"{where}: unknown classifier method {value_text(doc['method'])}")
     try:
         digest = hashlib.sha256(_canonical(doc)).hexdigest()
     except (TypeError, ValueError) as exc:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import typer
 
 from .lazy import LazyGroup
+from .naming import NamedGroup
 
 app = typer.Typer(
     cls=LazyGroup,
@@ -17,7 +18,8 @@ app = typer.Typer(
 )
 
 simulate_app = typer.Typer(
-    help="Write realistic simulated logs (with a JSON truth sidecar) for tests and demos.",
+    cls=NamedGroup,
+    help="Write simulated logs with a JSON truth sidecar. For tests and demos.",
     no_args_is_help=True,
     rich_markup_mode=None,
 )

@@ -28,6 +28,8 @@ def _split_passthrough(command: str, tokens: list[str]) -> tuple[list[str], list
     import typer.main
 
     from .main import app as root_app
+    from .naming import renamed_args
+    tokens = renamed_args(command, tokens)  # old option spellings, as the commands accept them
     # Typer ships its own click; only its duck-typed attributes are used here.
     group = typer.main.get_command(root_app)
     cmd = getattr(group, "commands", {}).get(command)
@@ -84,7 +86,7 @@ def batch_cmd(
     force: bool = typer.Option(False, "--force", help="Re-run logs whose outputs are up to date."),
     json_out: bool = typer.Option(False, "--json", help="NDJSON (one JSON record per log) even on a terminal; piped output is always NDJSON."),
 ) -> None:
-    """Run a command over many logs in parallel: a table on a terminal, NDJSON (one line per
+    """Run a command over many logs in parallel. A table on a terminal; NDJSON (one line per
     log) when piped or with --json.
 
     Inputs: globs/paths, --manifest FILE, or '-' to read paths from stdin. A failing log is

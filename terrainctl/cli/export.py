@@ -25,7 +25,7 @@ def export_cmd(
     msg_dir: Optional[Path] = MSG_DIR_OPT,
     strict: bool = STRICT_OPT,
 ) -> None:
-    """Write the channels aligned on one time base (no extrapolation, gaps left as NaN)."""
+    """Write the channels aligned on one time base. No extrapolation; gaps are left as NaN."""
     from ..io import load_log
     from ..io.atomic import atomic_path
     log = load_log(logs, profile, msg_dir, strict=strict)

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ChannelMissingError, NotEnoughDataError, UsageError
+from ..formatting import counts_text
 from ..log import Log
 from ..terramechanics import drawbar as dbm
 from ..terramechanics.estimate import estimate_wong_reece, known_parameters
@@ -25,7 +26,7 @@ def _samples(runs: list[Log], opts: FitOptions, min_samples: int) -> TestbedSamp
     s = concat_samples(parts)
     if s.n < min_samples:
         raise NotEnoughDataError(f"{s.n} valid testbed samples of {s.n_total} (need {min_samples}); "
-                                 f"dropped by reason: {s.dropped}")
+                                 f"dropped: {counts_text(s.dropped)}")
     return s
 
 
@@ -97,7 +98,7 @@ def run_fit_soil(runs: list[Log], opts: FitOptions) -> None:
             out["plots"] = [str(p)]
             info(f"wrote {p}")
     if s.n_dropped:
-        info(f"kept {s.n_kept} of {s.n_total} samples ({s.dropped})")
+        info(f"kept {s.n_kept} of {s.n_total} samples (dropped: {counts_text(s.dropped)})")
     if opts.json:
         emit_json(out)
         return
@@ -120,7 +121,7 @@ def run_fit_soil(runs: list[Log], opts: FitOptions) -> None:
 
 def run_fit_drawbar(runs: list[Log], opts: FitOptions) -> None:
     if opts.calibrate is not None and opts.calibration is not None:
-        raise UsageError("give either --calibrate FILE (fit and save) or --calibration FILE (apply), not both")
+        raise UsageError("give either --save-calibration FILE (fit and save) or --calibration FILE (apply), not both")
     s = _samples(runs, opts, min_samples=4)
     r = s.wheel.radius
     if opts.calibration is not None:

@@ -22,7 +22,7 @@ def info_cmd(
     json_out: bool = JSON_OPT,
     strict: bool = STRICT_OPT,
 ) -> None:
-    """Format, duration, topics, mapped channels (unit, count, rate, span, NaNs), time base, warnings."""
+    """Show what a log holds. Format, duration, topics, mapped channels (unit, count, rate, span, NaNs), time base, warnings."""
     from ..io import load_log
     from ..io.summary import summarize
     log = load_log(logs, profile, msg_dir, strict=strict)
@@ -56,7 +56,7 @@ def _fmt(x: float | None) -> str:
 @app.command("profiles")
 @handle_errors
 def profiles_cmd(json_out: bool = JSON_OPT) -> None:
-    """List the built-in profiles (use one with --profile NAME, or give a TOML file)."""
+    """List the built-in profiles. Use one with --profile NAME, or give a TOML file."""
     from ..io.profiles import builtin_profiles
     profs = builtin_profiles()
     if json_out:

@@ -16,7 +16,9 @@ from types import MappingProxyType
 from typing import Any
 
 import typer.main
-from typer.core import TyperCommand, TyperGroup
+from typer.core import TyperCommand
+
+from .naming import NamedGroup, first_sentence
 
 # command -> the cli modules that register it (order = order in --help)
 COMMAND_MODULES: MappingProxyType[str, tuple[str, ...]] = MappingProxyType({
@@ -67,8 +69,9 @@ def _doc_from_source(module: str, command: str) -> str:
     return ""
 
 
-class LazyGroup(TyperGroup):
-    """The root group: every command listed, each imported on first use."""
+class LazyGroup(NamedGroup):
+    """The root group: every command listed, each imported on first use (and named as
+    ``NamedGroup`` names them: metavars, whole one-liners, renamed options)."""
 
     def list_commands(self, ctx: Any) -> list[str]:
         return list(dict.fromkeys([*COMMAND_MODULES, *super().list_commands(ctx)]))
@@ -93,6 +96,8 @@ class LazyGroup(TyperGroup):
                 cmd = TyperCommand(name, help=_doc_from_source(mods[0], name))
             if getattr(cmd, "hidden", False):
                 continue
+            if cmd.short_help is None:
+                cmd.short_help = first_sentence(cmd.help)
             rows.append((name, cmd.get_short_help_str(limit)))
         if rows:
             with formatter.section("Commands"):
