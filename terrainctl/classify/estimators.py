@@ -9,6 +9,9 @@
 - ``LogisticClassifier``: scikit-learn multinomial logistic regression (standardised inputs),
   stored as coefficients.
 
+``get_params`` returns the constructor parameters (as scikit-learn's does); ``to_params`` /
+``from_params`` the fitted arrays as plain data.
+
 Every estimator's ``scores`` are per-class numbers, larger = more likely; ``probabilities``
 turns them into a distribution (used by the optional temporal smoothing).
 """
@@ -58,6 +61,9 @@ class PairwiseVoting:
         self.variance = variance
         self.p_max = p_max
         self.threshold = threshold
+
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        return {"p": self.p, "variance": self.variance, "p_max": self.p_max, "threshold": self.threshold}
 
     def fit(self, X: np.ndarray, y: Sequence[str]) -> "PairwiseVoting":
         X, y, classes = _check_fit(X, y)
@@ -148,7 +154,8 @@ class PairwiseVoting:
             labels.append(self.classes_[k] if ok else UNKNOWN)
         return labels
 
-    def get_params(self) -> dict[str, Any]:
+    def to_params(self) -> dict[str, Any]:
+        """Fitted parameters as plain data (the model file's ``params``)."""
         return {"classes": self.classes_, "p": self.p_, "threshold": self.threshold,
                 "mean": self.mean_.tolist(), "U": self.U_.tolist(), "S": self.S_.tolist(),
                 "pairs": [{**pr, "d": pr["d"].tolist()} for pr in self.pairs_]}
@@ -213,6 +220,9 @@ class PNN(_Standardised):
     def __init__(self, sigma: float | None = None) -> None:
         self.sigma = sigma
 
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        return {"sigma": self.sigma}
+
     def fit(self, X: np.ndarray, y: Sequence[str]) -> "PNN":
         X, y, classes = _check_fit(X, y)
         self.classes_ = classes
@@ -268,7 +278,8 @@ class PNN(_Standardised):
     def predict(self, X: np.ndarray) -> list[str]:
         return [self.classes_[k] for k in np.argmax(self.log_density(X), axis=1)]
 
-    def get_params(self) -> dict[str, Any]:
+    def to_params(self) -> dict[str, Any]:
+        """Fitted parameters as plain data (the model file's ``params``)."""
         return {"classes": self.classes_, "sigma": self.sigma_, "mu": self.mu_.tolist(),
                 "sd": self.sd_.tolist(), "train": self.train_.tolist(), "train_y": self.train_y_.tolist()}
 
@@ -299,6 +310,9 @@ class SVMClassifier(_Standardised):
     def __init__(self, C: float = 10.0, gamma: float | str = "scale") -> None:
         self.C = C
         self.gamma = gamma
+
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        return {"C": self.C, "gamma": self.gamma}
 
     def fit(self, X: np.ndarray, y: Sequence[str]) -> "SVMClassifier":
         from sklearn.svm import SVC
@@ -353,7 +367,8 @@ class SVMClassifier(_Standardised):
     def predict(self, X: np.ndarray) -> list[str]:
         return [self.classes_[k] for k in np.argmax(self.scores(X), axis=1)]
 
-    def get_params(self) -> dict[str, Any]:
+    def to_params(self) -> dict[str, Any]:
+        """Fitted parameters as plain data (the model file's ``params``)."""
         return {"classes": self.classes_, "C": self.C, "gamma": self.gamma_, "mu": self.mu_.tolist(),
                 "sd": self.sd_.tolist(), "support_vectors": self.sv_.tolist(),
                 "dual_coef": self.dual_.tolist(), "intercept": self.intercept_.tolist(),
@@ -386,6 +401,9 @@ class LogisticClassifier(_Standardised):
     def __init__(self, C: float = 1.0) -> None:
         self.C = C
 
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        return {"C": self.C}
+
     def fit(self, X: np.ndarray, y: Sequence[str]) -> "LogisticClassifier":
         from sklearn.linear_model import LogisticRegression
         X, y, classes = _check_fit(X, y)
@@ -409,7 +427,8 @@ class LogisticClassifier(_Standardised):
     def predict(self, X: np.ndarray) -> list[str]:
         return [self.classes_[k] for k in np.argmax(self.probabilities(X), axis=1)]
 
-    def get_params(self) -> dict[str, Any]:
+    def to_params(self) -> dict[str, Any]:
+        """Fitted parameters as plain data (the model file's ``params``)."""
         return {"classes": self.classes_, "C": self.C, "mu": self.mu_.tolist(), "sd": self.sd_.tolist(),
                 "coef": self.coef_.tolist(), "intercept": self.icpt_.tolist()}
 

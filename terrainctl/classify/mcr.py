@@ -42,7 +42,7 @@ def _window_features(log: Log, window_s: float):
 
 def mcr_features(log: Log, window_s: float, label_from: str | None):
     from .labels import segment_labels
-    from .pipeline import SegmentFeatures
+    from .features import SegmentFeatures
     df = _window_features(log, window_s)
     if df is None or len(df) == 0:
         raise NotEnoughDataError(f"{log.label}: no MCR feature window")
@@ -124,7 +124,10 @@ class MCRRules:
         s = self.scores(X) + 1e-3
         return s / s.sum(axis=1, keepdims=True)
 
-    def get_params(self) -> dict[str, Any]:
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        return {"columns": self.columns}
+
+    def to_params(self) -> dict[str, Any]:
         return {"classes": self.classes_, "columns": self.columns_, "rules": self.rules_,
                 "curve_index": self.curve_idx_, "curve_classes": self.curve_classes_,
                 "mu": self.mu_.tolist(), "sd": self.sd_.tolist(), "centroids": self.centroids_.tolist()}

@@ -20,37 +20,18 @@ from typing import Any, Sequence
 import numpy as np
 
 from .. import __version__
-from ..errors import ModelFileError, NotEnoughDataError, UsageError
+from ..errors import ChannelMissingError, ModelFileError, NotEnoughDataError, UsageError
 from ..log import Log
-from ..vibration.features import (PSDSpec, SegmentSet, TICSpec, cut_segments, logpsd_from_psd, tic_segments,
-                                  virtual_input_features, welch_psd)
-from ..vibration.model import VehicleModel, load_vehicle_model, model_from_dict
-from .estimators import PNN, UNKNOWN, LogisticClassifier, PairwiseVoting, SVMClassifier
+from ..vibration.features import PSDSpec, SegmentSet, TICSpec, logpsd_from_psd, virtual_input_features
+from ..vibration.model import VehicleModel
+from .estimators import UNKNOWN
 from .evaluate import Evaluation, evaluate
-from .labels import segment_labels
+from .features import SegmentFeatures, psd_features, psd_matrix, segment_stats, tic_features  # noqa: F401
+from .methods import METHODS as REGISTRY
+from .methods import estimator_from_params, method as method_of
 from .smoothing import smooth_probabilities
 
-METHODS = ("vibration", "tic", "mcr", "svm")
-
-
-@dataclass
-class SegmentFeatures:
-    """Features of one run's segments (both sides stacked for TIC)."""
-
-    run: str
-    start_s: np.ndarray
-    end_s: np.ndarray
-    side: list[str]
-    X: np.ndarray
-    y: list[str | None]
-    raw: Any = None  # method-specific cache (e.g. the unbinned PSD for tuning)
-
-    @property
-    def n(self) -> int:
-        return int(self.start_s.size)
-
-    def labelled(self) -> np.ndarray:
-        return np.array([v is not None for v in self.y], dtype=bool)
+METHODS = tuple(REGISTRY)
 
 
 @dataclass
@@ -67,47 +48,18 @@ class TrainOptions:
     tune: bool = False
     svm_c: float = 10.0
     sigma: float | None = None
-    vehicle_model: str | None = None
+    vehicle_model: Any = None         # built-in name, JSON path or vehicle-model dict
     segment_m: float = 1.0
     mcr_window_s: float = 10.0
     mcr_classifier: str = "logistic"  # or "rules"
     smooth: float | None = None       # p_stay of the transition model; None = off
+    frequency: str = "time"           # vibration/svm: "time" (Hz) or "spatial" (cycles/m, track speed)
+    motion_features: bool = False     # vibration/svm: append forward, turn and track speed
 
 
 # ----------------------------------------------------------------------------- features
 def psd_spec(opts: TrainOptions) -> PSDSpec:
-    return PSDSpec(tuple(opts.channels), opts.segment_s, tuple(opts.band_hz), opts.spacing_hz,
-                   stats_channels=tuple(opts.stats_channels))
-
-
-def psd_features(log: Log, spec: PSDSpec, label_from: str | None) -> SegmentFeatures:
-    n_psd = len(spec.channels)
-    seg = cut_segments(log, list(spec.channels) + list(spec.stats_channels), spec.segment_s, spec.rate_hz)
-    f, p = welch_psd(seg.data[:, :n_psd], seg.rate_hz, spec.nperseg)
-    extra = segment_stats(seg.data[:, n_psd:])
-    X = np.hstack([logpsd_from_psd(f, p, spec.band_hz, spec.spacing_hz), extra])
-    y = segment_labels(log, seg.start_s, seg.end_s, label_from) if label_from else [None] * seg.n
-    return SegmentFeatures(log.label, seg.start_s, seg.end_s, ["both"] * seg.n, X, y, raw=(f, p, extra))
-
-
-def segment_stats(data: np.ndarray) -> np.ndarray:
-    """(n_seg, n_ch, n_samp) -> (n_seg, 2 n_ch): mean and standard deviation of each channel."""
-    if data.shape[1] == 0:
-        return np.zeros((data.shape[0], 0))
-    return np.hstack([data.mean(axis=-1), data.std(axis=-1)])
-
-
-def tic_features(log: Log, spec: TICSpec, vehicle: VehicleModel, label_from: str | None) -> SegmentFeatures:
-    seg = tic_segments(log, spec)
-    left, right = virtual_input_features(seg, spec, vehicle)
-    if label_from:
-        yl = segment_labels(log, seg.start_s, seg.end_s, label_from, side="left")
-        yr = segment_labels(log, seg.start_s, seg.end_s, label_from, side="right")
-    else:
-        yl = yr = [None] * seg.n
-    return SegmentFeatures(log.label, np.concatenate([seg.start_s, seg.start_s]),
-                           np.concatenate([seg.end_s, seg.end_s]),
-                           ["left"] * seg.n + ["right"] * seg.n, np.vstack([left, right]), list(yl) + list(yr))
+    return PSDSpec.from_dict(feature_definition(replace(opts, method="svm")))
 
 
 def _stack(feats: Sequence[SegmentFeatures]) -> tuple[np.ndarray, np.ndarray]:
@@ -126,6 +78,11 @@ class TrainedModel:
     features: dict[str, Any]
     tunables: dict[str, Any]
     provenance: dict[str, Any] = field(default_factory=dict)
+    vehicle: VehicleModel | None = None  # TIC: resolved from ``features`` once, at construction
+
+    def __post_init__(self) -> None:
+        if self.vehicle is None:
+            self.vehicle = method_of(self.method).vehicle(self.features)
 
     @property
     def labels(self) -> list[str]:
@@ -134,37 +91,32 @@ class TrainedModel:
     def to_doc(self) -> dict[str, Any]:
         return {"method": self.method, "labels": self.labels, "features": self.features,
                 "tunables": self.tunables, "provenance": self.provenance,
-                "params": {"estimator": self.estimator.method, **self.estimator.get_params()}}
+                "params": {"estimator": self.estimator.method, **self.estimator.to_params()}}
 
     @staticmethod
     def from_doc(doc: dict[str, Any]) -> "TrainedModel":
         params = dict(doc["params"])
         kind = params.pop("estimator", None)
-        table = {"vibration": PairwiseVoting, "pnn": PNN, "svm": SVMClassifier,
-                 "logistic": LogisticClassifier}
-        if kind == "mcr-rules":
-            from .mcr import MCRRules
-            est = MCRRules.from_params(params)
-        elif kind in table:
-            est = table[kind].from_params(params)
-        else:
-            raise ModelFileError(f"unknown estimator {kind!r} in model file")
+        if doc["method"] not in REGISTRY:
+            raise ModelFileError(f"unknown method {doc['method']!r} in model file")
+        meth = REGISTRY[doc["method"]]
+        if kind not in meth.estimators:
+            raise ModelFileError(f"estimator {kind!r} does not belong to method {doc['method']!r}"
+                                 if kind in ("vibration", "pnn", "svm", "logistic", "mcr-rules")
+                                 else f"unknown estimator {kind!r} in model file")
+        est = estimator_from_params(kind, params)
         if list(est.classes_) != list(doc["labels"]):
             raise ModelFileError("model labels do not match the estimator's classes")
         feats = doc["features"]
         try:
-            if doc["method"] in ("vibration", "svm"):
-                PSDSpec.from_dict(feats)
-            elif doc["method"] == "tic":
-                TICSpec.from_dict(feats)
-                model_from_dict(feats["vehicle_model"], "vehicle_model")
+            meth.check_features(feats)
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelFileError(f"model feature definition incomplete ({exc})") from None
         return TrainedModel(doc["method"], est, feats, dict(doc["tunables"]), dict(doc["provenance"]))
 
     # -- applying the model -----------------------------------------------------------
     def segment_features(self, log: Log, label_from: str | None = None) -> SegmentFeatures:
-        return extract(log, self.method, self.features, label_from)
+        return REGISTRY[self.method].extract(log, self.features, label_from, self.vehicle)
 
     def predict_features(self, feats: SegmentFeatures) -> tuple[list[str], np.ndarray]:
         """Labels and per-class scores, with the optional temporal smoothing per run and side."""
@@ -192,24 +144,20 @@ class TrainedModel:
 
     def classify_window(self, data: np.ndarray, rate_hz: float, speed: float | None = None) -> list[tuple[str, str]]:
         """On-line use: one window of raw samples (n_channels, n_samples), channels in the
-        model's feature order (PSD channels then stats channels; TIC: vertical, roll), to
+        model's feature order (PSD channels, stats channels, then wheel_speed_l/r when the
+        model uses motion features or spatial frequency; TIC: vertical, roll), to
         [(side, label)]. No smoothing (it needs the neighbouring segments)."""
         data = np.asarray(data, dtype=np.float64)[None]
         if self.method in ("vibration", "svm"):
-            spec = PSDSpec.from_dict(self.features)
-            n_psd = len(spec.channels)
-            f, p = welch_psd(data[:, :n_psd], rate_hz, spec.nperseg)
-            X = np.hstack([logpsd_from_psd(f, p, spec.band_hz, spec.spacing_hz), segment_stats(data[:, n_psd:])])
+            X, _ = psd_matrix(data, rate_hz, PSDSpec.from_dict(self.features))
             return [("both", self.estimator.predict(X)[0])]
         if self.method == "tic":
             if not speed or speed <= 0:
                 raise UsageError("TIC needs the speed of the window")
             spec = TICSpec.from_dict(self.features)
-            if not hasattr(self, "_vehicle"):
-                self._vehicle = model_from_dict(self.features["vehicle_model"], "vehicle_model")
             seg = SegmentSet("", [spec.vertical, spec.roll], rate_hz, np.zeros(1), np.zeros(1), data,
                              np.array([speed]))
-            left, right = virtual_input_features(seg, spec, self._vehicle)
+            left, right = virtual_input_features(seg, spec, self.vehicle)
             lab = self.estimator.predict(np.vstack([left, right]))
             return [("left", lab[0]), ("right", lab[1])]
         raise UsageError(f"classify_window does not support method {self.method}")
@@ -247,78 +195,53 @@ def summary(labels: Sequence[str]) -> dict[str, float]:
 
 
 def extract(log: Log, method: str, features: dict[str, Any], label_from: str | None) -> SegmentFeatures:
-    if method in ("vibration", "svm"):
-        return psd_features(log, PSDSpec.from_dict(features), label_from)
-    if method == "tic":
-        vehicle = model_from_dict(features["vehicle_model"], "vehicle_model")
-        return tic_features(log, TICSpec.from_dict(features), vehicle, label_from)
-    if method == "mcr":
-        from .mcr import mcr_features
-        feats = mcr_features(log, float(features["window_s"]), label_from)
-        want = features.get("columns")
-        if want is not None and list(feats.raw) != list(want):
-            raise UsageError(f"{log.label}: MCR features {feats.raw} differ from the model's {want}")
-        return feats
-    raise UsageError(f"--method must be one of {', '.join(METHODS)}")
+    return method_of(method).extract(log, features, label_from)
 
 
 def feature_definition(opts: TrainOptions) -> dict[str, Any]:
-    if opts.method in ("vibration", "svm"):
-        return psd_spec(opts).to_dict()
-    if opts.method == "tic":
-        d = TICSpec(segment_m=opts.segment_m).to_dict()
-        d["vehicle_model"] = load_vehicle_model(opts.vehicle_model).to_dict()
-        return d
-    if opts.method == "mcr":
-        return {"kind": "mcr", "window_s": opts.mcr_window_s}
-    raise UsageError(f"--method must be one of {', '.join(METHODS)}")
+    return method_of(opts.method).feature_definition(opts)
 
 
 def make_estimator(opts: TrainOptions):
-    if opts.method == "vibration":
-        return PairwiseVoting(p=opts.p, threshold=opts.threshold)
-    if opts.method == "svm":
-        return SVMClassifier(C=opts.svm_c)
-    if opts.method == "tic":
-        return PNN(sigma=opts.sigma)
-    if opts.method == "mcr":
-        if opts.mcr_classifier == "rules":
-            from .mcr import MCRRules
-            return MCRRules()
-        return LogisticClassifier()
-    raise UsageError(f"--method must be one of {', '.join(METHODS)}")
+    return method_of(opts.method).make_estimator(opts)
 
 
-def tunables_of(opts: TrainOptions) -> dict[str, Any]:
-    t: dict[str, Any] = {"smooth": opts.smooth}
-    if opts.method == "vibration":
-        t.update(band_hz=list(opts.band_hz), spacing_hz=opts.spacing_hz, p=opts.p, threshold=opts.threshold)
-    elif opts.method == "svm":
-        t.update(C=opts.svm_c, band_hz=list(opts.band_hz), spacing_hz=opts.spacing_hz)
-    elif opts.method == "tic":
-        t.update(sigma=opts.sigma, segment_m=opts.segment_m)
-    elif opts.method == "mcr":
-        t.update(classifier=opts.mcr_classifier, window_s=opts.mcr_window_s)
-    return t
+SKIPPABLE = (NotEnoughDataError, ChannelMissingError)
+
+
+def skip_reason(log: Log, exc: Exception) -> str:
+    """The error's message without the run name it usually starts with (shown beside it)."""
+    text = str(exc)
+    return text[len(log.label) + 2:] if text.startswith(f"{log.label}: ") else text
+
+
+def collect_features(logs: Sequence[Log], opts: TrainOptions) -> tuple[list[SegmentFeatures], list[dict[str, str]]]:
+    """Features of every run the method can use, and {run, reason} for each run it cannot
+    (too short, not moving for TIC, a channel missing): those are reported, never fatal."""
+    meth = method_of(opts.method)
+    fdef = meth.feature_definition(opts)
+    vehicle = meth.vehicle(fdef)
+    out, skipped = [], []
+    for log in logs:
+        try:
+            out.append(meth.extract(log, fdef, opts.label_from, vehicle))
+        except SKIPPABLE as exc:
+            skipped.append({"run": log.label, "reason": skip_reason(log, exc)})
+    if not out:
+        why = f" ({skipped[0]['reason']})" if skipped else ""
+        raise NotEnoughDataError(f"no run holds a full segment{why}")
+    return out, skipped
 
 
 def features_for(logs: Sequence[Log], opts: TrainOptions) -> list[SegmentFeatures]:
-    fdef = feature_definition(opts)
-    out = []
-    for log in logs:
-        try:
-            out.append(extract(log, opts.method, fdef, opts.label_from))
-        except NotEnoughDataError:
-            continue
-    if not out:
-        raise NotEnoughDataError("no run holds a full segment")
-    return out
+    return collect_features(logs, opts)[0]
 
 
 def fit_model(feats: Sequence[SegmentFeatures], opts: TrainOptions, provenance: dict | None = None) -> TrainedModel:
     X, y = _stack(feats)
-    est = make_estimator(opts)
-    fdef = feature_definition(opts)
+    meth = method_of(opts.method)
+    est = meth.make_estimator(opts)
+    fdef = meth.feature_definition(opts)
     if opts.method == "mcr":
         fdef["columns"] = list(feats[0].raw or [])
         if any(list(f.raw or []) != fdef["columns"] for f in feats):
@@ -326,36 +249,36 @@ def fit_model(feats: Sequence[SegmentFeatures], opts: TrainOptions, provenance: 
         if hasattr(est, "columns"):
             est.columns = fdef["columns"]
     est = est.fit(X, y)
-    tun = tunables_of(opts)
-    if opts.method == "tic":
-        tun["sigma"] = est.sigma_
-    if opts.method == "vibration":
-        tun["p"] = est.p_
-    return TrainedModel(opts.method, est, fdef, tun, provenance or {})
+    return TrainedModel(opts.method, est, fdef, meth.tunables(opts, est), provenance or {})
 
 
 def train(logs: Sequence[Log], opts: TrainOptions,
-          svm_by_segment: dict[float, list[SegmentFeatures]] | None = None
-          ) -> tuple[TrainedModel, list[SegmentFeatures], dict]:
-    """``svm_by_segment``: svm_features_by_segment(logs, opts) when the caller already has it
-    (the nested evaluation of `train --tune --cv` reuses the same features)."""
+          svm_by_segment: dict[float, list[SegmentFeatures]] | None = None,
+          cache: dict | None = None) -> tuple[TrainedModel, list[SegmentFeatures], dict]:
+    """``cache``: tuning_cache(logs, opts) when the caller already has it (the nested
+    evaluation of `train --tune --cv` reuses the same features); ``svm_by_segment`` is the
+    older name of the svm cache."""
     t0 = time.perf_counter()
     search = None
-    if opts.tune and opts.method == "svm":
-        by_segment = svm_by_segment if svm_by_segment is not None else svm_features_by_segment(logs, opts)
-        opts, search = tune_svm(by_segment, opts)
-        feats = by_segment[opts.segment_s]
+    if cache is None and svm_by_segment is not None:
+        cache = TuningCache(dict(svm_by_segment), [])
+    if opts.tune:
+        if cache is None:
+            cache = tuning_cache(logs, opts)
+        opts, search = tune(cache, opts)
+        feats = tuned_features(cache, opts)
+        skipped = cache.skipped
     else:
-        feats = features_for(logs, opts)
-    if opts.tune and opts.method == "vibration":
-        opts, search = tune_vibration(feats, opts)
-        feats = features_for(logs, opts)
+        feats, skipped = collect_features(logs, opts)
     prov = {"terrainctl": __version__, "runs": [f.run for f in feats],
             "n_segments": int(sum(int(f.labelled().sum()) for f in feats)),
             "label_from": opts.label_from}
     model = fit_model(feats, opts, prov)
     model.provenance["train_seconds"] = round(time.perf_counter() - t0, 3)
-    return model, feats, {"search": search} if search else {}
+    extra: dict[str, Any] = {"search": search} if search else {}
+    if skipped:
+        extra["skipped"] = skipped
+    return model, feats, extra
 
 
 # ----------------------------------------------------------------------------- evaluation
@@ -418,55 +341,81 @@ def tune_svm(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOpti
     objective: accuracy over the held-out segments (strictly better wins, so ties keep the
     earlier, shorter-segment / smaller-C / weaker-smoothing candidate)."""
     grid = grid or SVM_GRID
-    results = []
-    best = None
-    for seg, feats in by_segment.items():
+    return search_refit_and_smoothing(by_segment, opts, "segment_s",
+                                      [{"svm_c": float(c)} for c in grid["svm_c"]], grid["smooth"], {"svm_c": "C"})
+
+
+def search_refit_and_smoothing(by_key: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions, key: str,
+                               refits: Sequence[dict], smooths: Sequence, names: dict[str, str] | None = None
+                               ) -> tuple[TrainOptions, dict]:
+    """The search every method but vibration uses: for each feature setting ``key`` (a key of
+    ``by_key``) and estimator setting in ``refits``, leave-one-run-out folds are fitted once and
+    scored with each smoothing P. Objective: accuracy over held-out segments; ties keep the
+    earlier candidate. ``names`` renames option fields in the reported candidates."""
+    names = names or {}
+    results, best = [], None
+    for value, feats in by_key.items():
+        feats = cv_units(feats)
         labels = sorted({v for f in feats for v in f.y if v is not None})
-        for c in grid["svm_c"]:
-            o = replace(opts, segment_s=seg, svm_c=float(c), smooth=None, tune=False)
+        for refit in refits:
+            o = replace(opts, **{key: float(value)}, **refit, smooth=None, tune=False)
             folds = list(_loro_folds(feats, o))
             if not folds:
                 continue
-            for p_stay in grid["smooth"]:
+            for p_stay in smooths:
                 out: tuple[list, list, list] = ([], [], [])
                 for model, held in folds:
                     model.tunables["smooth"] = p_stay
                     _score_held(model, held, out)
                 ev = evaluate(out[0], out[1], labels, runs=out[2])
-                results.append({"segment_s": seg, "C": float(c), "smooth": p_stay, "accuracy": ev.accuracy,
-                                "balanced_accuracy": ev.balanced_accuracy})
+                results.append({key: float(value), **{names.get(k, k): v for k, v in refit.items()},
+                                "smooth": p_stay, "accuracy": ev.accuracy, "balanced_accuracy": ev.balanced_accuracy})
                 if best is None or ev.accuracy > best[0] + 1e-12:
                     best = (ev.accuracy, replace(o, smooth=p_stay), results[-1])
     if best is None:
-        raise NotEnoughDataError("tuning needs at least three runs with two terrains")
+        raise NotEnoughDataError("tuning needs runs (or terrain stretches) of at least two terrains")
     return best[1], {"objective": "accuracy over held-out segments, leave-one-run-out on the training runs",
                      "best": best[2], "n_candidates": len(results)}
 
 
 def nested_leave_one_run_out(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions,
                              grid: dict[str, tuple] | None = None) -> tuple[Evaluation, list[dict]]:
-    """Honest score of ``svm --tune``: each outer held-out run is classified by a model whose
-    segment length, C and smoothing were chosen by leave-one-run-out on the other runs only.
-    Returns the evaluation and the choice made in each outer fold."""
-    runs = list(dict.fromkeys(f.run for feats in by_segment.values() for f in feats))
-    labels = sorted({v for feats in by_segment.values() for f in feats for v in f.y if v is not None})
+    """Honest score of ``svm --tune`` (see nested_cv), on the svm cache {segment: features}."""
+    return nested_cv(TuningCache(dict(by_segment), []), opts, lambda inner, o: tune_svm(inner.by_key, o, grid))
+
+
+def nested_cv(cache: "TuningCache", opts: TrainOptions, tuner=None) -> tuple[Evaluation, list[dict]]:
+    out, labels, choices = nested_predictions(cache, opts, tuner)
+    return evaluate(out[0], out[1], labels, runs=out[2]), choices
+
+
+def nested_predictions(cache: "TuningCache", opts: TrainOptions, tuner=None) -> tuple[tuple, list[str], list[dict]]:
+    """Honest score of ``--tune`` for any method: each outer held-out run is classified by a
+    model whose tunables were chosen by the method's search on the other runs only (with two
+    runs, the search holds out terrain stretches of the one left, see cv_units). Returns the
+    evaluation and the choice made in each outer fold."""
+    tuner = tuner or (lambda inner, o: tune(inner, o))
+    runs = cache.runs()
+    labels = sorted({v for feats in cache.by_key.values() for f in feats for v in f.y if v is not None})
     out: tuple[list, list, list] = ([], [], [])
     choices = []
     for run in runs:
-        inner = {s: [f for f in feats if f.run != run] for s, feats in by_segment.items()}
+        inner = cache.without(run)
         try:
-            tuned, search = tune_svm(inner, opts, grid)
+            tuned, search = tuner(inner, opts)
         except NotEnoughDataError:
             continue
-        held = [f for f in by_segment[tuned.segment_s] if f.run == run]
+        held = [f for f in tuned_features(cache, tuned) if f.run == run]
         if not held or not held[0].labelled().any():
             continue
-        model = fit_model(inner[tuned.segment_s], tuned)
+        model = fit_model(tuned_features(inner, tuned), tuned)
         _score_held(model, held[0], out)
-        choices.append({"run": run, **{k: search["best"][k] for k in ("segment_s", "C", "smooth")}})
+        best = search["best"]
+        choices.append({"run": run, **{k: v for k, v in best.items() if k not in (
+            "accuracy", "balanced_accuracy", "unknown_rate", "min_confidence")}})
     if not out[0]:
         raise NotEnoughDataError("nested leave-one-run-out found no fold with two terrains to train on")
-    return evaluate(out[0], out[1], labels, runs=out[2]), choices
+    return out, labels, choices
 
 
 def tune_score(ev: Evaluation, min_confidence: float) -> tuple[float, float]:
@@ -482,6 +431,7 @@ def tune_vibration(feats: Sequence[SegmentFeatures], opts: TrainOptions,
                    grid: dict[str, Sequence] | None = None,
                    min_confidence: float = 0.98) -> tuple[TrainOptions, dict]:
     """Leave-one-run-out search over band, spacing, p and threshold (shared by all pairs)."""
+    feats = cv_units(feats)
     nyq = float(feats[0].raw[0][-1])
     grid = grid or {
         "band_hz": [(1.0, nyq), (1.0, nyq / 2), (2.0, nyq), (0.5, nyq / 4)],
@@ -529,3 +479,98 @@ def tune_vibration(feats: Sequence[SegmentFeatures], opts: TrainOptions,
     return best[1], {"objective": f"every returned label >= {min_confidence:.0%} confidence (equal priors), "
                                   "then highest accuracy; leave-one-run-out",
                      "best": best[2], "n_candidates": len(results)}
+
+
+# ----------------------------------------------------------------------------- any method's search
+# Fixed before any score was seen (like SVM_GRID): TIC's travel per segment a factor of two
+# either side of the default, MCR's window as given; both with svm's smoothing values.
+GRIDS: dict[str, dict[str, tuple]] = {
+    "tic": {"segment_m": (0.5, 1.0, 2.0), "smooth": SVM_GRID["smooth"]},
+    "mcr": {"mcr_window_s": (10.0,), "smooth": SVM_GRID["smooth"]},
+}
+
+
+@dataclass
+class TuningCache:
+    """Features of every run for each candidate feature setting of a search (so the nested
+    evaluation extracts them once), and the runs the method could not use."""
+
+    by_key: dict[Any, list[SegmentFeatures]]
+    skipped: list[dict[str, str]]
+
+    def without(self, run: str) -> "TuningCache":
+        return TuningCache({k: [f for f in v if f.run != run] for k, v in self.by_key.items()}, self.skipped)
+
+    def runs(self) -> list[str]:
+        return list(dict.fromkeys(f.run for v in self.by_key.values() for f in v))
+
+
+def _feature_key(opts: TrainOptions) -> str | None:
+    return {"svm": "segment_s", "tic": "segment_m", "mcr": "mcr_window_s"}.get(opts.method)
+
+
+def tuning_cache(logs: Sequence[Log], opts: TrainOptions, grid: dict[str, tuple] | None = None) -> TuningCache:
+    key = _feature_key(opts)
+    if key is None:  # vibration: one extraction, re-binned per candidate from the raw PSD
+        feats, skipped = collect_features(logs, opts)
+        return TuningCache({None: feats}, skipped)
+    grid = grid or (SVM_GRID if opts.method == "svm" else GRIDS[opts.method])
+    by_key, skipped = {}, []
+    for value in grid[key]:
+        try:
+            by_key[float(value)], skipped = collect_features(logs, replace(opts, **{key: float(value)}))
+        except NotEnoughDataError:
+            continue
+    if not by_key:
+        raise NotEnoughDataError(f"no run holds a full segment for any candidate {key}")
+    return TuningCache(by_key, skipped)
+
+
+def tune(cache: TuningCache, opts: TrainOptions, grid: dict | None = None) -> tuple[TrainOptions, dict]:
+    """The method's leave-one-run-out search on the runs in ``cache`` only."""
+    if opts.method == "svm":
+        return tune_svm(cache.by_key, opts, grid)
+    if opts.method == "vibration":
+        return tune_vibration(cache.by_key[None], opts, grid)
+    grid = grid or GRIDS[opts.method]
+    return search_refit_and_smoothing(cache.by_key, opts, _feature_key(opts), [{}], grid["smooth"])
+
+
+def tuned_features(cache: TuningCache, opts: TrainOptions) -> list[SegmentFeatures]:
+    key = _feature_key(opts)
+    if key is None:
+        return [rebin(f, opts) for f in cache.by_key[None]]
+    return cache.by_key[float(getattr(opts, key))]
+
+
+def rebin(f: SegmentFeatures, opts: TrainOptions) -> SegmentFeatures:
+    """A vibration/svm run's features for another band and spacing, from its raw PSD."""
+    fr, p, extra = f.raw
+    if opts.frequency == "spatial":
+        return f  # the spatial grid does not depend on band or spacing
+    return replace(f, X=np.hstack([logpsd_from_psd(fr, p, tuple(opts.band_hz), opts.spacing_hz), extra]))
+
+
+def cv_units(feats: Sequence[SegmentFeatures], min_units: int = 3) -> list[SegmentFeatures]:
+    """The groups a search holds out: runs, or, with fewer than ``min_units`` runs (e.g. two
+    runs that each cross several terrains), each run's consecutive stretches of one terrain,
+    so that a search on one or two runs still has folds to train and score on."""
+    feats = list(feats)
+    if len(feats) >= min_units:
+        return feats
+    out = []
+    for f in feats:
+        lab = np.array([str(v) for v in f.y], dtype=object)
+        order = np.argsort(f.start_s, kind="stable")
+        cut = np.nonzero(lab[order][1:] != lab[order][:-1])[0] + 1
+        for k, idx in enumerate(np.split(order, cut)):
+            out.append(_take(f, np.sort(idx), f"{f.run}#{k}"))
+    return out
+
+
+def _take(f: SegmentFeatures, idx: np.ndarray, run: str) -> SegmentFeatures:
+    raw = f.raw
+    if isinstance(raw, tuple) and len(raw) == 3 and getattr(raw[1], "shape", (0,))[0] == f.n:
+        raw = (raw[0], raw[1][idx], raw[2][idx])
+    return SegmentFeatures(run, f.start_s[idx], f.end_s[idx], [f.side[i] for i in idx], f.X[idx],
+                           [f.y[i] for i in idx], raw, None if f.speed is None else f.speed[idx])

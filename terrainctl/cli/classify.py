@@ -8,10 +8,10 @@ from typing import Optional
 import typer
 
 from ..classify.modelfile import load_model_doc, save_model_doc
-from ..classify.pipeline import (METHODS, TrainedModel, TrainOptions, leave_one_run_out, nested_leave_one_run_out,
-                                  summary, svm_features_by_segment, train)
+from ..classify.pipeline import (METHODS, SKIPPABLE, TrainedModel, TrainOptions, skip_reason, summary, train,
+                                  tuning_cache)
 from ..classify.evaluate import evaluate
-from ..errors import UsageError
+from ..errors import NotEnoughDataError, UsageError
 from ..io import load_runs
 from .app import app
 from .common import JSON_OPT, PROFILE_OPT, emit_json, handle_errors, info
@@ -50,13 +50,15 @@ def train_cmd(
     method: str = typer.Option(..., "--method", "-m", help="vibration | tic | mcr | svm"),
     output: Path = typer.Option(..., "--output", "-o", help="Model file to write (JSON)."),
     label_from: str = typer.Option("terrain", "--label-from", help=LABEL_HELP),
-    cv: bool = typer.Option(False, "--cv", help="Also run leave-one-run-out evaluation."),
-    tune: bool = typer.Option(False, "--tune", help="vibration: choose band, spacing, p and threshold; svm: segment length, C and smoothing; by leave-one-run-out search on the training runs."),
+    cv: bool = typer.Option(False, "--cv", help="Also evaluate: leave-one-run-out and leave-speed-out, per class, with the spread over runs (nested with --tune)."),
+    tune: bool = typer.Option(False, "--tune", help="Choose the tunables by leave-one-run-out search on the training runs (vibration: band, spacing, p, threshold; svm: segment, C, smoothing; tic: travel per segment, smoothing; mcr: smoothing)."),
     segment: float = typer.Option(1.0, "--segment", help="vibration/svm: segment duration, s."),
     channels: str = typer.Option("accel_z", "--channels", help="vibration/svm: comma-separated channels whose log-PSDs are stacked."),
     stats_channels: str = typer.Option("", "--stats-channels", help="vibration/svm: comma-separated channels added as per-segment mean and std (e.g. motor_current_l,motor_current_r)."),
     band: str = typer.Option("1,50", "--band", help="vibration/svm: frequency band LO,HI in Hz."),
     spacing: float = typer.Option(1.0, "--spacing", help="vibration/svm: feature bin spacing, Hz."),
+    frequency: str = typer.Option("time", "--frequency", help="vibration/svm: time (log-PSD in Hz) or spatial (cycles/m, mapped with the wheels' track speed)."),
+    motion_features: bool = typer.Option(False, "--motion-features", help="vibration/svm: add forward, turn and track speed (from wheel_speed_l/r) as features."),
     p: Optional[int] = typer.Option(None, "--p", help="vibration: principal components (default: 90 % of variance, at most 15)."),
     threshold: float = typer.Option(1.0, "--threshold", help="vibration: Mahalanobis-distance difference below which a pair says unknown."),
     svm_c: float = typer.Option(10.0, "--svm-c", help="svm: regularisation C."),
@@ -76,54 +78,77 @@ def train_cmd(
     if mcr_classifier not in ("logistic", "rules"):
         raise UsageError("--mcr-classifier must be logistic or rules")
     _check_smooth(smooth)
-    if tune and method not in ("vibration", "svm"):
-        raise UsageError("--tune searches the vibration method's band, spacing, p and threshold or the svm's "
-                         "segment, C and smoothing; tic picks its kernel width itself, mcr has no search")
+    if frequency not in ("time", "spatial"):
+        raise UsageError(f"--frequency must be time or spatial, got {frequency!r}")
     opts = TrainOptions(method=method, label_from=_label_source(label_from), segment_s=segment,
                         channels=tuple(c.strip() for c in channels.split(",") if c.strip()),
                         stats_channels=tuple(c.strip() for c in stats_channels.split(",") if c.strip()),
                         band_hz=_floats(band, 2, "--band"), spacing_hz=spacing, p=p, threshold=threshold,
                         tune=tune, svm_c=svm_c, sigma=sigma, vehicle_model=vehicle_model,
-                        segment_m=segment_m, mcr_window_s=window, mcr_classifier=mcr_classifier, smooth=smooth)
+                        segment_m=segment_m, mcr_window_s=window, mcr_classifier=mcr_classifier, smooth=smooth,
+                        frequency=frequency, motion_features=motion_features)
     runs = load_runs(logs, profile)
-    nested = cv and tune and method == "svm"
-    by_segment = svm_features_by_segment(runs, opts) if nested else None
-    model, feats, extra = train(runs, opts, svm_by_segment=by_segment)
+    # With --tune --cv the features of every candidate are extracted once, for the search and
+    # for the nested evaluation.
+    cache = tuning_cache(runs, opts) if tune else None
+    model, feats, extra = train(runs, opts, cache=cache)
     save_model_doc(output, model.to_doc())
     out = {"method": method, "model": str(output), "labels": model.labels,
            "n_runs": len(feats), "n_segments": model.provenance["n_segments"],
            "tunables": model.tunables, "train_seconds": model.provenance.get("train_seconds")}
     out.update(extra)
-    if nested:
-        # Nested: every held-out run is scored by a model tuned without it, so the figure is honest.
-        ev, choices = nested_leave_one_run_out(by_segment, opts)
-        out.update(ev.to_dict())
-        out["evaluation"] = "nested leave-one-run-out"
-        out["fold_choices"] = choices
-    elif cv:
+    evs = None
+    if cv:
         from dataclasses import replace
-        tuned = replace(opts, tune=False, **_tuned_fields(model))
-        ev, _, _ = leave_one_run_out(feats, tuned)
-        out.update(ev.to_dict())
-        out["evaluation"] = "leave-one-run-out"
+
+        from ..classify.crossval import cross_validate
+        from ..classify.methods import method as method_of
+        if tune:  # nested: every held-out run is scored by a model tuned without it
+            res = cross_validate(feats, opts, cache)
+        else:
+            res = cross_validate(feats, replace(opts, tune=False, **method_of(method).options_from(
+                model.features, model.tunables)))
+        evs = res.pop("_evaluations")
+        out.update(res)
     if json_out:
         emit_json(out)
         return
+    for s in extra.get("skipped", []):
+        info(f"skipped {s['run']}: {s['reason']}")
     info(f"wrote {output}: {method}, {len(model.labels)} terrains ({', '.join(model.labels)}), "
          f"{out['n_segments']} segments from {len(feats)} runs")
-    if cv:
-        typer.echo(ev.table())
-        typer.echo(f"accuracy {ev.accuracy:.3f}  balanced {ev.balanced_accuracy:.3f}  run-balanced "
-                   f"{ev.run_balanced_accuracy:.3f}  unknown {ev.unknown_rate:.3f}  ({out['evaluation']})")
+    if tune:
+        info("--tune chose: " + _choice_text(extra["search"]["best"])
+             + f" ({extra['search']['n_candidates']} candidates; {extra['search']['objective']})")
+    if evs is not None:
+        _print_cv(out, *evs)
 
 
-def _tuned_fields(model: TrainedModel) -> dict:
-    t = model.tunables
-    if model.method == "vibration":
-        return {"band_hz": tuple(t["band_hz"]), "spacing_hz": t["spacing_hz"], "p": t["p"], "threshold": t["threshold"]}
-    if model.method == "svm":
-        return {"svm_c": t["C"], "smooth": t["smooth"], "segment_s": float(model.features["segment_s"])}
-    return {}
+def _choice_text(best: dict) -> str:
+    return ", ".join(f"{k} {v}" for k, v in best.items()
+                     if k not in ("accuracy", "balanced_accuracy", "unknown_rate", "min_confidence"))
+
+
+def _print_cv(out: dict, loro, lso, loro_moving) -> None:
+    typer.echo(loro.table())
+    typer.echo(f"accuracy {loro.accuracy:.3f}  balanced {loro.balanced_accuracy:.3f}  run-balanced "
+               f"{loro.run_balanced_accuracy:.3f}  unknown {loro.unknown_rate:.3f}  ({out['evaluation']})")
+    typer.echo("recall " + "  ".join(f"{k} {v['recall']:.3f}" for k, v in loro.per_class.items()
+                                     if v["recall"] is not None))
+    sp = out["run_spread"]
+    typer.echo(f"per-run accuracy over {sp['n_runs']} held-out runs: mean {sp['mean']:.3f}, sd {sp['std']:.3f}, "
+               f"min {sp['min']:.3f}, lower quartile {sp['q25']:.3f}; worst "
+               + ", ".join(f"{w['run']} {w['accuracy']:.2f}" for w in sp["worst"]))
+    if lso is not None:
+        lsd = out["leave_speed_out"]
+        folds = "; ".join(f"{f['held_out']} runs ({f['speeds_m_s'][0]:g}-{f['speeds_m_s'][1]:g} m/s) "
+                          f"{f['accuracy']:.3f}" for f in lsd["folds"])
+        typer.echo(f"leave-speed-out: accuracy {lso.accuracy:.3f}  balanced {lso.balanced_accuracy:.3f}  "
+                   f"on {len(set(lsd['spread']['per_run']))} moving runs ({folds}); leave-one-run-out on the "
+                   f"same runs {loro_moving.accuracy:.3f}")
+        typer.echo("leave-speed-out recall " + "  ".join(f"{k} {v['recall']:.3f}" for k, v in lso.per_class.items()
+                                                         if v["recall"] is not None))
+    typer.echo(out["expected_on_new_runs"])
 
 
 @app.command("classify")
@@ -143,10 +168,19 @@ def classify_cmd(
         model.tunables["smooth"] = smooth
     src = _label_source(label_from) if label_from else None
     segments: list[dict] = []
+    skipped: list[dict] = []
     for run in load_runs(logs, profile):
-        segments += model.classify(run, src).segments()
+        try:
+            segments += model.classify(run, src).segments()
+        except SKIPPABLE as exc:  # a run this method cannot use is reported, the others classified
+            skipped.append({"run": run.label, "reason": skip_reason(run, exc)})
+    if not segments:
+        raise NotEnoughDataError("no run could be classified" + (f" ({skipped[0]['run']}: {skipped[0]['reason']})"
+                                                                 if skipped else ""))
     out: dict = {"model": str(model_path), "method": model.method, "segments": segments,
                  "summary": summary([s["label"] for s in segments])}
+    if skipped:
+        out["skipped"] = skipped
     if src:
         scored = [s for s in segments if s["truth"] is not None]
         ev = evaluate([s["truth"] for s in scored], [s["label"] for s in scored],
@@ -155,9 +189,13 @@ def classify_cmd(
     if json_out:
         emit_json(out)
         return
+    for s in skipped:
+        info(f"skipped {s['run']}: {s['reason']}")
     for s in segments:
         typer.echo(f"{s['run']}\t{s['start_s']:9.2f}\t{s['end_s']:9.2f}\t{s['side']}\t{s['label']}")
     typer.echo("summary: " + ", ".join(f"{k} {v:.1%}" for k, v in out["summary"].items()))
     if src:
         typer.echo(ev.table())
-        typer.echo(f"accuracy {ev.accuracy:.3f}  unknown {ev.unknown_rate:.3f}")
+        typer.echo(f"accuracy {ev.accuracy:.3f}  balanced {ev.balanced_accuracy:.3f}  unknown {ev.unknown_rate:.3f}")
+        typer.echo("recall " + "  ".join(f"{k} {v['recall']:.3f}" for k, v in ev.per_class.items()
+                                         if v["recall"] is not None))

@@ -20,6 +20,7 @@ def report_cmd(
     output: Path = typer.Option(..., "--output", "-o", help="HTML file to write (figures embedded; written atomically)."),
     model: Optional[list[str]] = typer.Option(None, "--model", "-m", help="Only these analyses: mcr | soil | drawbar | classify | diagnose (repeatable; default: all the data allow)."),
     classifier: Optional[Path] = typer.Option(None, "--classifier", help="Model file from `terrainctl train`: adds the classification section."),
+    label_from: Optional[str] = typer.Option(None, "--label-from", help="Classification: truth labels for the confusion matrix from terrain (channel), sidecar or dirname (the parent folder, as in BorealTC); default: the terrain channel or sidecar when present."),
     diagnose: Optional[list[str]] = typer.Option(None, "--diagnose", help="Add the diagnose section for this model: mcr | soil | drawbar (repeatable)."),
     with_effects: Optional[list[str]] = typer.Option(None, "--with", help="Diagnose: add this effect and show before/after (repeatable)."),
     calibration: Optional[Path] = typer.Option(None, "--calibration", help="Drawbar K1..K3 file (from `fit --model drawbar --calibrate`); default: calibrate on these logs, in-sample."),
@@ -41,6 +42,9 @@ def report_cmd(
                          diagnose_models=tuple(diagnose or ()), with_effects=tuple(with_effects or ()),
                          title=title, wheel_radius=wheel_radius, wheel_width=wheel_width,
                          calibration=calibration)
+    if label_from is not None:
+        from .classify import _label_source
+        opts.extra["label_from"] = _label_source(label_from)
     validate(opts)
     runs = load_runs(logs, profile, msg_dir)
     report = build_report(runs, opts)

@@ -43,12 +43,13 @@ def build(runs: list[Log], opts: Any) -> Section:
     sec = Section(key="classify", title="Terrain classification")
     segments: list[dict] = []
     failures = []
+    forced = (getattr(opts, "extra", None) or {}).get("label_from")
     for log in runs:
-        src = label_source(log)
+        src = forced or label_source(log)
         try:
             segs = model.classify(log, src).segments()
         except TerrainctlError as exc:
-            if src is None:
+            if src is None or forced:
                 failures.append(f"{log.label}: {exc}")
                 continue
             try:  # labels unusable (e.g. no sidecar terrain intervals): classify without truth
@@ -93,8 +94,8 @@ def build(runs: list[Log], opts: Any) -> Section:
                                         "often a returned label is right given equal priors."))
         sec.figures.append(_confusion_figure(conf))
     else:
-        sec.paragraphs.append("No truth labels in these logs (no terrain channel or sidecar): "
-                              "no confusion matrix.")
+        sec.paragraphs.append("No truth labels in these logs (no terrain channel or sidecar; "
+                              "--label-from dirname takes them from the folder names): no confusion matrix.")
     return sec
 
 

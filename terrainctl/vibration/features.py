@@ -88,30 +88,77 @@ class PSDSpec:
     # (slow proprioceptive signals such as motor current, whose spectrum a short segment cannot
     # resolve but whose level tells terrains apart).
     stats_channels: tuple[str, ...] = ()
+    # "time": log-PSD bins in Hz; "spatial": the PSD mapped to spatial frequency (cycles/m) with
+    # each segment's track speed, S_n(n) = u S_t(n u), on a log grid of ``spatial_points`` points
+    # over ``spatial_band`` (values beyond the measured range are held at the edge).
+    frequency: str = "time"
+    spatial_band: tuple[float, float] = (3.0, 60.0)
+    spatial_points: int = 24
+    # Append forward speed, turn speed and track speed (from wheel_speed_l/r) as features.
+    motion_features: bool = False
+
+    def needs_wheels(self) -> bool:
+        return self.motion_features or self.frequency == "spatial"
+
+    def columns(self) -> list[str]:
+        """Channels in the order the features read them from a segment."""
+        wheels = ["wheel_speed_l", "wheel_speed_r"] if self.needs_wheels() else []
+        return list(self.channels) + list(self.stats_channels) + wheels
 
     def to_dict(self) -> dict[str, Any]:
-        return {"kind": "logpsd", "channels": list(self.channels), "segment_s": self.segment_s,
-                "band_hz": list(self.band_hz), "spacing_hz": self.spacing_hz,
-                "nperseg": self.nperseg, "rate_hz": self.rate_hz,
-                "stats_channels": list(self.stats_channels)}
+        d = {"kind": "logpsd", "channels": list(self.channels), "segment_s": self.segment_s,
+             "band_hz": list(self.band_hz), "spacing_hz": self.spacing_hz,
+             "nperseg": self.nperseg, "rate_hz": self.rate_hz,
+             "stats_channels": list(self.stats_channels)}
+        # Written only when used, so a model file of the original features is unchanged.
+        if self.frequency != "time":
+            d.update(frequency=self.frequency, spatial_band=list(self.spatial_band),
+                     spatial_points=self.spatial_points)
+        if self.motion_features:
+            d["motion_features"] = True
+        return d
 
     @staticmethod
     def from_dict(d: dict) -> "PSDSpec":
+        freq = str(d.get("frequency", "time"))
+        if freq not in ("time", "spatial"):
+            raise ValueError(f"frequency {freq!r} is not time or spatial")
         return PSDSpec(tuple(d["channels"]), float(d["segment_s"]), tuple(map(float, d["band_hz"])),
                        float(d["spacing_hz"]), None if d.get("nperseg") is None else int(d["nperseg"]),
                        None if d.get("rate_hz") is None else float(d["rate_hz"]),
-                       tuple(d.get("stats_channels", ())))
+                       tuple(d.get("stats_channels", ())), freq,
+                       tuple(map(float, d.get("spatial_band", (3.0, 60.0)))), int(d.get("spatial_points", 24)),
+                       bool(d.get("motion_features", False)))
 
 
-_WINDOWS: dict[int, tuple[np.ndarray, float]] = {}
+MIN_TRACK_SPEED = 0.05  # m/s: below it a segment is mapped as if the wheels rolled this fast
 
 
+def spatial_logpsd(f: np.ndarray, p: np.ndarray, track: np.ndarray, spec: PSDSpec) -> np.ndarray:
+    """(n_seg, n_ch, n_f) temporal PSD and per-segment track speed u -> (n_seg, n_ch * points)
+    log10 spatial PSD, S_n(n) = u S_t(n u), interpolated in log-log on the spatial grid. The
+    wheels' track speed is used (not the forward speed) so that turning in place, where the
+    wheels still roll and scrub at u, maps like driving; a standing robot is mapped at
+    MIN_TRACK_SPEED."""
+    grid = np.log(_grid(float(spec.spatial_band[0]), float(spec.spatial_band[1]), int(spec.spatial_points)))
+    keep = f > 0
+    logf = np.log(f[keep])
+    u = np.maximum(np.nan_to_num(np.asarray(track, dtype=np.float64), nan=MIN_TRACK_SPEED), MIN_TRACK_SPEED)
+    out = np.empty((p.shape[0], p.shape[1], grid.size))
+    for i in range(p.shape[0]):
+        lp = np.log10(np.maximum(p[i][:, keep] * u[i], 1e-30))
+        for c in range(p.shape[1]):
+            out[i, c] = np.interp(grid, logf - np.log(u[i]), lp[c])
+    return out.reshape(p.shape[0], -1)
+
+
+@functools.lru_cache(maxsize=64)
 def _hann(n: int) -> tuple[np.ndarray, float]:
-    if n not in _WINDOWS:
-        from scipy import signal  # lazy: keeps `terrainctl --help` fast
-        w = signal.get_window("hann", n)
-        _WINDOWS[n] = (w, float(np.sum(w * w)))
-    return _WINDOWS[n]
+    """Periodic Hann window of n samples (read-only) and its sum of squares."""
+    from scipy import signal  # lazy: keeps `terrainctl --help` fast
+    w = signal.get_window("hann", n)
+    w.flags.writeable = False
+    return w, float(np.sum(w * w))
 
 
 def welch_psd(data: np.ndarray, rate_hz: float, nperseg: int | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -195,21 +242,38 @@ class TICSpec:
                        int(d["n_points"]), str(d["vertical"]), str(d["roll"]))
 
 
+def track_speed(log: Log, t: np.ndarray | None = None) -> np.ndarray | None:
+    """Ground speed of the wheels (tracks), 0.5 (|v_l| + |v_r|), at times ``t`` (or at the
+    wheel-speed stamps), or None without wheel speeds. Unlike the forward speed it is not zero
+    when a skid-steer robot turns in place: the wheels still roll over (and scrub) the ground at
+    this speed, which sets the rate at which they meet its texture."""
+    if not log.has("wheel_speed_l", "wheel_speed_r"):
+        return None
+    df = log.aligned(["wheel_speed_l", "wheel_speed_r"])
+    u = 0.5 * (np.abs(df["wheel_speed_l"].to_numpy()) + np.abs(df["wheel_speed_r"].to_numpy()))
+    if t is None:
+        return u
+    return np.interp(t, df["t"].to_numpy(), u)
+
+
 def run_speed(log: Log) -> float:
+    """Median speed of the run: odometry or commanded speed, else the wheels' track speed
+    (which turning in place keeps above zero), else the simulator's stated speed."""
     for name in ("odom_speed", "cmd_speed"):
         if log.has(name) and log[name].n:
             v = float(np.nanmedian(np.abs(log[name].v.astype(np.float64))))
             if v > 0:
                 return v
-    if log.has("wheel_speed_l", "wheel_speed_r"):
-        df = log.aligned(["wheel_speed_l", "wheel_speed_r"])
-        v = float(np.nanmedian(np.abs(0.5 * (df["wheel_speed_l"] + df["wheel_speed_r"]))))
+    u = track_speed(log)
+    if u is not None:
+        v = float(np.nanmedian(u))
         if v > 0:
             return v
     truth = log.meta.get("truth") or {}
     if truth.get("speed_m_s"):
         return float(truth["speed_m_s"])
-    raise NotEnoughDataError(f"{log.label}: no speed (odom_speed/cmd_speed) to map spectra to spatial frequency")
+    raise NotEnoughDataError(f"{log.label}: the robot does not move (no odom_speed/cmd_speed, wheel speeds zero): "
+                             "no spatial frequency")
 
 
 def tic_segments(log: Log, spec: TICSpec) -> SegmentSet:
@@ -219,21 +283,13 @@ def tic_segments(log: Log, spec: TICSpec) -> SegmentSet:
     if vertical == "vertical_velocity" and not log.has(vertical) and log.has("accel_z"):
         vertical = "accel_z"  # integrated in the frequency domain (divided by j w)
     seg = cut_segments(log, [vertical, channel], spec.segment_m / v)
-    seg.speed = np.where(np.isfinite(seg.speed) & (seg.speed > 0), seg.speed, v)
+    if not np.all(np.isfinite(seg.speed) & (seg.speed > 0)):
+        u = track_speed(log, 0.5 * (seg.start_s + seg.end_s))
+        if u is not None:
+            seg.speed = np.where(np.isfinite(seg.speed) & (seg.speed > 0), seg.speed, u)
+    # Segments where the wheels stand still carry no spatial information: mapped at the run's speed.
+    seg.speed = np.where(np.isfinite(seg.speed) & (seg.speed > 0.02), seg.speed, v)
     return seg
-
-
-_RESPONSES: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _g1_g3(model: VehicleModel, nps: int, fs: float) -> tuple[np.ndarray, np.ndarray]:
-    key = (model.g1, model.g3, nps, fs)
-    if key not in _RESPONSES:
-        if len(_RESPONSES) > 256:
-            _RESPONSES.clear()
-        f = np.fft.rfftfreq(nps, 1.0 / fs)[1:]
-        _RESPONSES[key] = (model.g1.response(f), model.g3.response(f))
-    return _RESPONSES[key]
 
 
 def virtual_input_features(seg: SegmentSet, spec: TICSpec, model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
@@ -242,6 +298,7 @@ def virtual_input_features(seg: SegmentSet, spec: TICSpec, model: VehicleModel) 
     n_grid = spec.grid()
     log_grid = np.log(n_grid)
     lefts, rights = [], []
+    responses: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # G1, G3 per window length, this call only
     for i in range(seg.n):
         v = float(seg.speed[i])
         if n_grid[-1] * v > 0.5 * fs:
@@ -260,7 +317,9 @@ def virtual_input_features(seg: SegmentSet, spec: TICSpec, model: VehicleModel) 
         vz = spec_c[:, 0, 1:]
         if seg.channels[0].startswith("accel"):
             vz = vz / (2j * np.pi * f)  # acceleration -> vertical velocity
-        g1, g3 = _g1_g3(model, nps, fs)
+        if nps not in responses:
+            responses[nps] = (model.g1.response(f), model.g3.response(f))
+        g1, g3 = responses[nps]
         # Eq 17 in closed form: X1 = (Ydot/G1 + w_roll/G3)/4, X2 = (Ydot/G1 - w_roll/G3)/4.
         a, b = vz / g1, spec_c[:, 1, 1:] / g3
         xl, xr = (a + b) / 4.0, (a - b) / 4.0

@@ -177,4 +177,8 @@ def test_train_tune_reports_search(sim_dir, tmp_path):
     assert out["search"]["n_candidates"] > 50
     assert out["tunables"]["threshold"] == best["threshold"] and out["tunables"]["p"] == best["p"]
     assert load_model_doc(tmp_path / "t.json")["features"]["band_hz"] == best["band_hz"]
-    assert run("train", "--method", "tic", *logs, "--tune", "-o", str(tmp_path / "x.json")).exit_code == 2
+    # Issue 14: every method has a search now (tic: travel per segment and smoothing).
+    res = run("train", "--method", "tic", *logs, "--tune", "--json", "-o", str(tmp_path / "x.json"))
+    assert res.exit_code == 0, res.stderr
+    tic = json.loads(res.stdout)
+    assert tic["search"]["best"]["segment_m"] in (0.5, 1.0, 2.0) and tic["search"]["n_candidates"] >= 5

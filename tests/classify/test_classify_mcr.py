@@ -50,6 +50,6 @@ def test_mcr_leave_one_run_out(vfr_feats, classifier):
 def test_mcr_rules_round_trip(vfr_feats):
     opts, feats = vfr_feats
     model = fit_model(feats, opts)
-    clone = MCRRules.from_params(model.estimator.get_params())
+    clone = MCRRules.from_params(model.estimator.to_params())
     X, _ = _stack(feats)
     assert clone.predict(X) == model.estimator.predict(X)

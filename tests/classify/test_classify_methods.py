@@ -196,7 +196,7 @@ def test_svm_plain_data_matches_sklearn():
     X = np.vstack([rng.normal(m, 1.0, size=(60, 5)) for m in (0, 1.5, 3)])
     y = np.repeat(["a", "b", "c"], 60)
     m = SVMClassifier(C=3.0).fit(X, y)
-    clone = SVMClassifier.from_params(m.get_params())
+    clone = SVMClassifier.from_params(m.to_params())
     Z = (X - X.mean(0)) / X.std(0)
     ref = SVC(C=3.0, gamma="scale", decision_function_shape="ovo").fit(Z, y)
     Xq = rng.normal(1.5, 2.0, size=(200, 5))
@@ -206,7 +206,7 @@ def test_svm_plain_data_matches_sklearn():
     # binary problems use scikit-learn's flipped sign convention internally
     two = SVMClassifier(C=3.0).fit(X[:120], y[:120])
     ref2 = SVC(C=3.0).fit((X[:120] - X[:120].mean(0)) / X[:120].std(0), y[:120])
-    assert SVMClassifier.from_params(two.get_params()).predict(Xq) == \
+    assert SVMClassifier.from_params(two.to_params()).predict(Xq) == \
         list(ref2.predict((Xq - X[:120].mean(0)) / X[:120].std(0)))
 
 
