@@ -61,13 +61,18 @@ def run_spread(actual: Sequence[str], predicted: Sequence[str], runs: Sequence[s
 def leave_speed_out(feats: Sequence[SegmentFeatures], fold) -> dict[str, Any] | None:
     """Train on every run outside one speed half (in-place runs always train), score that half.
     ``fold(held_runs)`` -> (model trained without them, their features) or None; ``feats`` give
-    the runs' speeds and labels. Returns None when the runs do not span two speeds."""
+    the runs' speeds and labels. A held-out segment whose terrain no training run of the fold
+    holds (e.g. a terrain driven at one speed only) cannot be right by construction: it is counted
+    apart (``not_scorable``) and left out of the figure, and ``accuracy_all`` includes it.
+    Returns None when the runs do not span two speeds."""
     from .pipeline import _score_held
     groups = speed_groups(feats)
     if groups is None:
         return None
     labels = sorted({v for f in feats for v in f.y if v is not None})
     out: tuple[list, list, list] = ([], [], [])
+    n_all, hit_all = 0, 0
+    not_scorable: dict[str, int] = {}
     folds = []
     speeds = run_speeds(feats)
     for name in ("slower", "faster"):
@@ -78,17 +83,29 @@ def leave_speed_out(feats: Sequence[SegmentFeatures], fold) -> dict[str, Any] | 
         if got is None:
             continue
         model, held = got
-        n0 = len(out[0])
+        trained = set(model.labels)
+        part: tuple[list, list, list] = ([], [], [])
         for h in held:
-            _score_held(model, h, out)
-        part = evaluate(out[0][n0:], out[1][n0:], labels)
+            _score_held(model, h, part)
+        for a, p, r in zip(*part):
+            n_all += 1
+            hit_all += a == p
+            if a in trained:
+                out[0].append(a)
+                out[1].append(p)
+                out[2].append(r)
+            else:
+                not_scorable[a] = not_scorable.get(a, 0) + 1
+        ev = evaluate([a for a in part[0] if a in trained], [p for a, p in zip(part[0], part[1]) if a in trained], labels)
         sp = [speeds[r] for r in groups[name]]
         folds.append({"held_out": name, "runs": len(groups[name]), "speeds_m_s": [round(min(sp), 2), round(max(sp), 2)],
-                      "accuracy": part.accuracy, "balanced_accuracy": part.balanced_accuracy})
+                      "accuracy": ev.accuracy, "balanced_accuracy": ev.balanced_accuracy,
+                      "terrains_not_in_training": sorted({a for a in part[0] if a not in trained})})
     if not out[0]:
         return None
     ev = evaluate(out[0], out[1], labels, runs=out[2])
-    return {"evaluation": ev, "folds": folds, "moving_runs": sorted(set(groups["slower"]) | set(groups["faster"])),
+    return {"evaluation": ev, "folds": folds, "scored": list(zip(*out)), "not_scorable": not_scorable,
+            "accuracy_all": hit_all / n_all if n_all else float("nan"),
             "spread": run_spread(out[0], out[1], out[2])}
 
 
@@ -134,13 +151,15 @@ def cross_validate(feats: Sequence[SegmentFeatures], opts: Any, cache: Any = Non
             raise NotEnoughDataError("leave-one-run-out found no fold with two terrains to train on")
         loro, choices = evaluate(out[0], out[1], labels, runs=out[2]), None
     lso = leave_speed_out(feats, _nested_fold(cache, opts) if cache is not None else _plain_fold(feats, opts))
-    loro_moving = same_runs(out[0], out[1], out[2], set(lso["moving_runs"]), labels) if lso else None
+    keep = {(r, a) for a, _, r in lso["scored"]} if lso else set()
+    loro_moving = same_segments(out[0], out[1], out[2], keep, labels) if lso else None
     res: dict[str, Any] = {"evaluation": "nested leave-one-run-out" if cache is not None else "leave-one-run-out",
                            **loro.to_dict(), "run_spread": run_spread(out[0], out[1], out[2])}
     if choices is not None:
         res["fold_choices"] = choices
     if lso is not None:
         res["leave_speed_out"] = {**lso["evaluation"].to_dict(), "folds": lso["folds"], "spread": lso["spread"],
+                                  "not_scorable": lso["not_scorable"], "accuracy_all": lso["accuracy_all"],
                                   "same_runs_leave_one_run_out": loro_moving.to_dict()}
     else:
         res["leave_speed_out"] = None
@@ -149,9 +168,10 @@ def cross_validate(feats: Sequence[SegmentFeatures], opts: Any, cache: Any = Non
     return res
 
 
-def same_runs(actual: Sequence[str], predicted: Sequence[str], runs: Sequence[str], keep: set[str],
-              labels: Sequence[str]) -> Evaluation:
-    idx = [i for i, r in enumerate(runs) if r in keep]
+def same_segments(actual: Sequence[str], predicted: Sequence[str], runs: Sequence[str], keep: set[tuple[str, str]],
+                  labels: Sequence[str]) -> Evaluation:
+    """Leave-one-run-out restricted to the (run, terrain) pairs leave-speed-out scored."""
+    idx = [i for i, (r, a) in enumerate(zip(runs, actual)) if (r, a) in keep]
     return evaluate([actual[i] for i in idx], [predicted[i] for i in idx], labels, runs=[runs[i] for i in idx])
 
 
@@ -163,4 +183,4 @@ def expectation(loro: Evaluation, lso: dict[str, Any] | None, loro_moving: Evalu
     gap = (loro_moving.accuracy - lso["evaluation"].accuracy) if loro_moving is not None else float("nan")
     return (f"on new runs at the training speeds expect about the leave-one-run-out figure; at speeds "
             f"outside them expect the leave-speed-out figure ({gap * 100:.1f} points below leave-one-run-out "
-            f"on the same moving runs); when the new runs' speeds are unknown, quote the lower one")
+            f"on the same segments); when the new runs' speeds are unknown, quote the lower one")

@@ -145,7 +145,11 @@ def _print_cv(out: dict, loro, lso, loro_moving) -> None:
                           f"{f['accuracy']:.3f}" for f in lsd["folds"])
         typer.echo(f"leave-speed-out: accuracy {lso.accuracy:.3f}  balanced {lso.balanced_accuracy:.3f}  "
                    f"on {len(set(lsd['spread']['per_run']))} moving runs ({folds}); leave-one-run-out on the "
-                   f"same runs {loro_moving.accuracy:.3f}")
+                   f"same segments {loro_moving.accuracy:.3f}")
+        if lsd["not_scorable"]:
+            typer.echo("  not scorable (terrain never driven at the other speeds): "
+                       + ", ".join(f"{k} {v}" for k, v in lsd["not_scorable"].items())
+                       + f" segments; with them counted wrong {lsd['accuracy_all']:.3f}")
         typer.echo("leave-speed-out recall " + "  ".join(f"{k} {v['recall']:.3f}" for k, v in lso.per_class.items()
                                                          if v["recall"] is not None))
     typer.echo(out["expected_on_new_runs"])
@@ -199,3 +203,34 @@ def classify_cmd(
         typer.echo(f"accuracy {ev.accuracy:.3f}  balanced {ev.balanced_accuracy:.3f}  unknown {ev.unknown_rate:.3f}")
         typer.echo("recall " + "  ".join(f"{k} {v['recall']:.3f}" for k, v in ev.per_class.items()
                                          if v["recall"] is not None))
+
+
+@app.command("identify-vehicle")
+@handle_errors
+def identify_vehicle_cmd(
+    logs: list[Path] = typer.Argument(..., help="Logs of the robot driving straight (accel_z, gyro_x, wheel_speed_l/r)."),
+    output: Path = typer.Option(..., "--output", "-o", help="Vehicle-model file to write (JSON), for train --method tic --vehicle-model."),
+    mass: float = typer.Option(..., "--mass", help="Robot mass, kg (sets k and c; the fitted shapes do not depend on it)."),
+    track: float = typer.Option(..., "--track", help="Distance between the left and right wheels, m."),
+    wheelbase: float = typer.Option(..., "--wheelbase", help="Distance between the front and rear axles, m."),
+    name: str = typer.Option("identified", "--name", help="Name stored in the model."),
+    profile: Optional[str] = PROFILE_OPT,
+    json_out: bool = JSON_OPT,
+) -> None:
+    """Identify the vertical and roll transfer functions (G1, G3) for TIC from straight drives."""
+    import json
+
+    from ..io.atomic import write_text_atomic
+    from ..vibration.sysid import identify_vehicle
+    for opt, val in (("--mass", mass), ("--track", track), ("--wheelbase", wheelbase)):
+        if not val > 0:
+            raise UsageError(f"{opt} must be positive")
+    model, report = identify_vehicle(load_runs(logs, profile), mass, track, wheelbase, name)
+    write_text_atomic(output, json.dumps(model.to_dict(), indent=1, allow_nan=False) + "\n")
+    if json_out:
+        emit_json({"output": str(output), "model": model.to_dict(), **report})
+        return
+    v, r = report["vertical"], report["roll"]
+    info(f"wrote {output}: vertical {v['natural_hz']:.2f} Hz (damping {v['damping_ratio']:.2f}), roll "
+         f"{r['natural_hz']:.2f} Hz (damping {r['damping_ratio']:.2f}) from {v['n_runs']} straight drives; "
+         f"log10 PSD residual {v['rms_log10_residual']:.2f} / {r['rms_log10_residual']:.2f}")

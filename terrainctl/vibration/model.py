@@ -97,7 +97,22 @@ def pioneer3at_4k() -> VehicleModel:
                         notes="Eq 12 with the G1 denominator constant 4k = 36000")
 
 
-BUILTIN_MODELS = {"pioneer3at": pioneer3at, "pioneer3at-4k": pioneer3at_4k}
+def husky() -> VehicleModel:
+    """Clearpath Husky A200, identified by terrainctl.vibration.sysid from the 14 straight
+    drives of the BorealTC development runs (`terrainctl identify-vehicle ... --mass 70
+    --track 0.555 --wheelbase 0.6`): vertical mode 9.33 Hz, damping ratio 0.48; roll 17.97 Hz,
+    0.39. Coefficients rounded to four significant digits; a slow test re-identifies them."""
+    return VehicleModel(
+        "husky",
+        TransferFunction((989.3, 60190.0, 0.0), (70.0, 3957.0, 240800.0)),
+        TransferFunction((123.4, 18060.0, 0.0), (1.699, 148.1, 21670.0)),
+        TransferFunction((114.2, 16700.0, 0.0), (1.454, 126.7, 18540.0)),
+        wheelbase_m=0.6, track_m=0.555,
+        notes="identified from BorealTC straight drives: vertical 9.33 Hz / 0.48, roll 17.97 Hz / 0.39; "
+              "m 70 kg (dataset), track 0.555 m (manufacturer), wheelbase 0.6 m (dataset); G2 not identified")
+
+
+BUILTIN_MODELS = {"pioneer3at": pioneer3at, "pioneer3at-4k": pioneer3at_4k, "husky": husky}
 
 
 def _tf(d: Any, key: str, where: str) -> TransferFunction:
