@@ -3,7 +3,10 @@ issue 14, through the same code as `train --cv` (terrainctl.classify.crossval). 
 splits the moving runs at their median speed and holds out each half; "same runs" is
 leave-one-run-out restricted to those moving runs (the same-speed reference).
 
-Run: /work/venv/bin/python benchmarks/classify_borealtc_cv.py [DATA_DIR] [NAME-SUBSTRING ...]
+With --timing: training time on all shared runs (no --tune) and the time to classify one segment
+from raw samples (TrainedModel.classify_window, best of repeated batches).
+
+Run: /work/venv/bin/python benchmarks/classify_borealtc_cv.py [DATA_DIR] [--timing] [NAME-SUBSTRING ...]
 """
 
 from __future__ import annotations
@@ -11,12 +14,14 @@ from __future__ import annotations
 import os
 import sys
 import time
+import timeit
 import warnings
 from dataclasses import replace
 from pathlib import Path
 
 from terrainctl.classify.crossval import cross_validate
-from terrainctl.classify.pipeline import TrainOptions, collect_features
+from terrainctl.classify.pipeline import TrainOptions, collect_features, train
+from terrainctl.vibration.features import PSDSpec, TICSpec
 from terrainctl.io import load_runs
 
 IMU6 = ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")
@@ -54,6 +59,9 @@ def main() -> None:
     root = Path(args.pop(0)) if args and Path(args[0]).is_dir() else \
         Path(os.environ.get("TERRAINCTL_SHARED", Path(__file__).resolve().parents[2] / "shared")) / "data/borealtc"
     runs = load_runs(sorted(p for p in root.glob("*/*.csv") if p.parent.name != "MIXED"))
+    if "--timing" in args:
+        timing(runs)
+        return
     print("| variant | segments | LORO accuracy (balanced) | recall ASPHALT / FLOORING / ICE / SANDY_LOAM / SNOW "
           "| per-run accuracy | leave-speed-out (balanced) vs LORO on the same segments; all held-out segments |")
     print("|---|---|---|---|---|---|")
@@ -65,6 +73,34 @@ def main() -> None:
         res = cross_validate(feats, replace(opts, label_from="dirname"))
         print(_row(name, res["n_segments"], res) + f" <!-- {len(feats)} runs, {len(skipped)} skipped, "
               f"{time.perf_counter() - t0:.0f} s -->", flush=True)
+
+
+def timing(runs) -> None:
+    for name, opts in (("svm 2 s + stats", SVM), ("tic, husky", CONFIGS[-1][1])):
+        opts = replace(opts, label_from="dirname")
+        t0, c0 = time.perf_counter(), time.process_time()
+        model, feats, _ = train(runs, opts)
+        t_train, c_train = time.perf_counter() - t0, time.process_time() - c0
+        log = runs[0]
+        if opts.method == "tic":
+            spec = TICSpec.from_dict(model.features)
+            n = int(round(spec.segment_m / 0.22 * 100))
+            df = log.aligned(["accel_z", "gyro_x"], rate_hz=100.0)
+            window = df[["accel_z", "gyro_x"]].to_numpy().T[:, :n]
+
+            def call():
+                return model.classify_window(window, 100.0, speed=0.22)
+        else:
+            cols = PSDSpec.from_dict(model.features).columns()
+            window = log.aligned(cols, rate_hz=100.0)[cols].to_numpy().T[:, :200]
+
+            def call():
+                return model.classify_window(window, 100.0)
+        call()
+        # CPU time of this process (the machine is shared: wall time counts other jobs' turns)
+        per = min(timeit.repeat(call, number=50, repeat=7, timer=time.process_time)) / 50
+        print(f"{name}: train on {len(feats)} runs ({model.provenance['n_segments']} segments) {t_train:.1f} s wall, {c_train:.1f} s CPU; "
+              f"classify one segment {per * 1e3:.3f} ms CPU", flush=True)
 
 
 if __name__ == "__main__":

@@ -121,7 +121,8 @@ def _plain_fold(feats: Sequence[SegmentFeatures], opts: Any):
 
 
 def _nested_fold(cache: Any, opts: Any):
-    from .pipeline import fit_model, tune, tuned_features
+    from .pipeline import fit_model
+    from .tuning import tune, tuned_features
 
     def fold(held_runs: set[str]):
         inner = cache
@@ -136,7 +137,8 @@ def _nested_fold(cache: Any, opts: Any):
 def cross_validate(feats: Sequence[SegmentFeatures], opts: Any, cache: Any = None) -> dict[str, Any]:
     """Leave-one-run-out and leave-speed-out of ``opts`` on ``feats``; with ``cache`` (a
     TuningCache) both are nested: every fold's tunables are chosen on its training runs only."""
-    from .pipeline import _loro_folds, _score_held, nested_predictions
+    from .pipeline import _loro_folds, _score_held
+    from .tuning import nested_predictions
     labels = sorted({v for f in feats for v in f.y if v is not None})
     out: tuple[list, list, list] = ([], [], [])
     if cache is not None:

@@ -12,7 +12,6 @@ evaluation. Methods:
 
 from __future__ import annotations
 
-import itertools
 import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
@@ -22,7 +21,7 @@ import numpy as np
 from .. import __version__
 from ..errors import ChannelMissingError, ModelFileError, NotEnoughDataError, UsageError
 from ..log import Log
-from ..vibration.features import PSDSpec, SegmentSet, TICSpec, logpsd_from_psd, virtual_input_features
+from ..vibration.features import PSDSpec, SegmentSet, TICSpec, virtual_input_features
 from ..vibration.model import VehicleModel
 from .estimators import UNKNOWN
 from .evaluate import Evaluation, evaluate
@@ -254,12 +253,13 @@ def fit_model(feats: Sequence[SegmentFeatures], opts: TrainOptions, provenance: 
 
 def train(logs: Sequence[Log], opts: TrainOptions,
           svm_by_segment: dict[float, list[SegmentFeatures]] | None = None,
-          cache: dict | None = None) -> tuple[TrainedModel, list[SegmentFeatures], dict]:
+          cache: Any = None) -> tuple[TrainedModel, list[SegmentFeatures], dict]:
     """``cache``: tuning_cache(logs, opts) when the caller already has it (the nested
     evaluation of `train --tune --cv` reuses the same features); ``svm_by_segment`` is the
     older name of the svm cache."""
     t0 = time.perf_counter()
     search = None
+    from .tuning import TuningCache, tune, tuned_features, tuning_cache
     if cache is None and svm_by_segment is not None:
         cache = TuningCache(dict(svm_by_segment), [])
     if opts.tune:
@@ -313,264 +313,12 @@ def leave_one_run_out(feats: Sequence[SegmentFeatures], opts: TrainOptions) -> t
     return evaluate(out[0], out[1], labels, runs=out[2]), out[0], out[1]
 
 
-# ----------------------------------------------------------------------------- svm tuning
-# Fixed before looking at any score: C a decade either side of the default, segment lengths over
-# the 2-5 s range, and the smoothing from off to "a terrain lasts ~50 segments".
-SVM_GRID: dict[str, tuple] = {"segment_s": (2.0, 3.0, 5.0), "svm_c": (1.0, 10.0, 100.0),
-                              "smooth": (None, 0.8, 0.9, 0.95, 0.98)}
+# The searches live in classify/tuning.py; these names stay importable from here.
+_TUNING_NAMES = frozenset(('SVM_GRID', 'GRIDS', 'TuningCache', 'svm_features_by_segment', 'tune_svm', 'search_refit_and_smoothing', 'nested_leave_one_run_out', 'nested_cv', 'nested_predictions', 'tune_score', 'tune_vibration', 'tuning_cache', 'tune', 'tuned_features', 'rebin', 'cv_units'))
 
 
-def svm_features_by_segment(logs: Sequence[Log], opts: TrainOptions,
-                            grid: dict[str, tuple] | None = None) -> dict[float, list[SegmentFeatures]]:
-    """Features of every run at each candidate segment length (per run, so no run sees another)."""
-    grid = grid or SVM_GRID
-    out = {}
-    for seg in grid["segment_s"]:
-        try:
-            out[float(seg)] = features_for(logs, replace(opts, segment_s=float(seg)))
-        except NotEnoughDataError:
-            continue
-    if not out:
-        raise NotEnoughDataError("no run holds a full segment of any candidate length")
-    return out
-
-
-def tune_svm(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions,
-             grid: dict[str, tuple] | None = None) -> tuple[TrainOptions, dict]:
-    """Leave-one-run-out search, on the runs given only, over segment length, C and smoothing P;
-    objective: accuracy over the held-out segments (strictly better wins, so ties keep the
-    earlier, shorter-segment / smaller-C / weaker-smoothing candidate)."""
-    grid = grid or SVM_GRID
-    return search_refit_and_smoothing(by_segment, opts, "segment_s",
-                                      [{"svm_c": float(c)} for c in grid["svm_c"]], grid["smooth"], {"svm_c": "C"})
-
-
-def search_refit_and_smoothing(by_key: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions, key: str,
-                               refits: Sequence[dict], smooths: Sequence, names: dict[str, str] | None = None
-                               ) -> tuple[TrainOptions, dict]:
-    """The search every method but vibration uses: for each feature setting ``key`` (a key of
-    ``by_key``) and estimator setting in ``refits``, leave-one-run-out folds are fitted once and
-    scored with each smoothing P. Objective: accuracy over held-out segments; ties keep the
-    earlier candidate. ``names`` renames option fields in the reported candidates."""
-    names = names or {}
-    results, best = [], None
-    for value, feats in by_key.items():
-        feats = cv_units(feats)
-        labels = sorted({v for f in feats for v in f.y if v is not None})
-        for refit in refits:
-            o = replace(opts, **{key: float(value)}, **refit, smooth=None, tune=False)
-            folds = list(_loro_folds(feats, o))
-            if not folds:
-                continue
-            for p_stay in smooths:
-                out: tuple[list, list, list] = ([], [], [])
-                for model, held in folds:
-                    model.tunables["smooth"] = p_stay
-                    _score_held(model, held, out)
-                ev = evaluate(out[0], out[1], labels, runs=out[2])
-                results.append({key: float(value), **{names.get(k, k): v for k, v in refit.items()},
-                                "smooth": p_stay, "accuracy": ev.accuracy, "balanced_accuracy": ev.balanced_accuracy})
-                if best is None or ev.accuracy > best[0] + 1e-12:
-                    best = (ev.accuracy, replace(o, smooth=p_stay), results[-1])
-    if best is None:
-        raise NotEnoughDataError("tuning needs runs (or terrain stretches) of at least two terrains")
-    return best[1], {"objective": "accuracy over held-out segments, leave-one-run-out on the training runs",
-                     "best": best[2], "n_candidates": len(results)}
-
-
-def nested_leave_one_run_out(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions,
-                             grid: dict[str, tuple] | None = None) -> tuple[Evaluation, list[dict]]:
-    """Honest score of ``svm --tune`` (see nested_cv), on the svm cache {segment: features}."""
-    return nested_cv(TuningCache(dict(by_segment), []), opts, lambda inner, o: tune_svm(inner.by_key, o, grid))
-
-
-def nested_cv(cache: "TuningCache", opts: TrainOptions, tuner=None) -> tuple[Evaluation, list[dict]]:
-    out, labels, choices = nested_predictions(cache, opts, tuner)
-    return evaluate(out[0], out[1], labels, runs=out[2]), choices
-
-
-def nested_predictions(cache: "TuningCache", opts: TrainOptions, tuner=None) -> tuple[tuple, list[str], list[dict]]:
-    """Honest score of ``--tune`` for any method: each outer held-out run is classified by a
-    model whose tunables were chosen by the method's search on the other runs only (with two
-    runs, the search holds out terrain stretches of the one left, see cv_units). Returns the
-    evaluation and the choice made in each outer fold."""
-    tuner = tuner or (lambda inner, o: tune(inner, o))
-    runs = cache.runs()
-    labels = sorted({v for feats in cache.by_key.values() for f in feats for v in f.y if v is not None})
-    out: tuple[list, list, list] = ([], [], [])
-    choices = []
-    for run in runs:
-        inner = cache.without(run)
-        try:
-            tuned, search = tuner(inner, opts)
-        except NotEnoughDataError:
-            continue
-        held = [f for f in tuned_features(cache, tuned) if f.run == run]
-        if not held or not held[0].labelled().any():
-            continue
-        model = fit_model(tuned_features(inner, tuned), tuned)
-        _score_held(model, held[0], out)
-        best = search["best"]
-        choices.append({"run": run, **{k: v for k, v in best.items() if k not in (
-            "accuracy", "balanced_accuracy", "unknown_rate", "min_confidence")}})
-    if not out[0]:
-        raise NotEnoughDataError("nested leave-one-run-out found no fold with two terrains to train on")
-    return out, labels, choices
-
-
-def tune_score(ev: Evaluation, min_confidence: float) -> tuple[float, float]:
-    """Search objective, compared as a tuple: first every returned label must be trusted at
-    least ``min_confidence`` (confidence given equal priors, leave-one-run-out), then as many
-    segments as possible must be right. A wrong label is worse than "unknown"."""
-    confs = [v["confidence_equal_priors"] for v in ev.per_class.values() if v["returned"]]
-    worst = min(confs) if confs else 0.0
-    return (min(worst, min_confidence), ev.accuracy)
-
-
-def tune_vibration(feats: Sequence[SegmentFeatures], opts: TrainOptions,
-                   grid: dict[str, Sequence] | None = None,
-                   min_confidence: float = 0.98) -> tuple[TrainOptions, dict]:
-    """Leave-one-run-out search over band, spacing, p and threshold (shared by all pairs)."""
-    feats = cv_units(feats)
-    nyq = float(feats[0].raw[0][-1])
-    grid = grid or {
-        "band_hz": [(1.0, nyq), (1.0, nyq / 2), (2.0, nyq), (0.5, nyq / 4)],
-        "spacing_hz": [1.0, 2.0, 4.0],
-        "p": [None, 5, 10, 15],
-        "threshold": [0.5, 1.0, 1.5, 2.0],
-    }
-    labels = sorted({v for f in feats for v in f.y if v is not None})
-    results = []
-    best = None
-    for band, spacing, p in itertools.product(grid["band_hz"], grid["spacing_hz"], grid["p"]):
-        try:
-            binned = [replace(f, X=np.hstack([logpsd_from_psd(f.raw[0], f.raw[1], tuple(band), spacing), f.raw[2]]))
-                      for f in feats]
-        except UsageError:
-            continue
-        o = replace(opts, band_hz=tuple(band), spacing_hz=spacing, p=p, tune=False)
-        actual: list[str] = []
-        votes = []
-        for i, held in enumerate(binned):
-            rest = [f for j, f in enumerate(binned) if j != i]
-            _, y = _stack(rest)
-            m = held.labelled()
-            if len(set(y.tolist())) < 2 or not m.any():
-                continue
-            model = fit_model(rest, o)
-            actual += [held.y[k] for k in np.nonzero(m)[0]]
-            votes.append((model, held.X[m]))
-        if not actual:
-            continue
-        for thr in grid["threshold"]:
-            predicted: list[str] = []
-            for model, X in votes:
-                model.estimator.threshold = thr
-                predicted += model.estimator.predict(X)
-            ev = evaluate(actual, predicted, labels)
-            s = tune_score(ev, min_confidence)
-            results.append({"band_hz": list(band), "spacing_hz": spacing, "p": p, "threshold": thr,
-                            "accuracy": ev.accuracy, "unknown_rate": ev.unknown_rate,
-                            "min_confidence": s[0]})
-            if best is None or s > best[0]:
-                best = (s, replace(o, threshold=thr), results[-1])
-    if best is None:
-        raise NotEnoughDataError("tuning needs at least two runs with two terrains")
-    return best[1], {"objective": f"every returned label >= {min_confidence:.0%} confidence (equal priors), "
-                                  "then highest accuracy; leave-one-run-out",
-                     "best": best[2], "n_candidates": len(results)}
-
-
-# ----------------------------------------------------------------------------- any method's search
-# Fixed before any score was seen (like SVM_GRID): TIC's travel per segment a factor of two
-# either side of the default, MCR's window as given; both with svm's smoothing values.
-GRIDS: dict[str, dict[str, tuple]] = {
-    "tic": {"segment_m": (0.5, 1.0, 2.0), "smooth": SVM_GRID["smooth"]},
-    "mcr": {"mcr_window_s": (10.0,), "smooth": SVM_GRID["smooth"]},
-}
-
-
-@dataclass
-class TuningCache:
-    """Features of every run for each candidate feature setting of a search (so the nested
-    evaluation extracts them once), and the runs the method could not use."""
-
-    by_key: dict[Any, list[SegmentFeatures]]
-    skipped: list[dict[str, str]]
-
-    def without(self, run: str) -> "TuningCache":
-        return TuningCache({k: [f for f in v if f.run != run] for k, v in self.by_key.items()}, self.skipped)
-
-    def runs(self) -> list[str]:
-        return list(dict.fromkeys(f.run for v in self.by_key.values() for f in v))
-
-
-def _feature_key(opts: TrainOptions) -> str | None:
-    return {"svm": "segment_s", "tic": "segment_m", "mcr": "mcr_window_s"}.get(opts.method)
-
-
-def tuning_cache(logs: Sequence[Log], opts: TrainOptions, grid: dict[str, tuple] | None = None) -> TuningCache:
-    key = _feature_key(opts)
-    if key is None:  # vibration: one extraction, re-binned per candidate from the raw PSD
-        feats, skipped = collect_features(logs, opts)
-        return TuningCache({None: feats}, skipped)
-    grid = grid or (SVM_GRID if opts.method == "svm" else GRIDS[opts.method])
-    by_key, skipped = {}, []
-    for value in grid[key]:
-        try:
-            by_key[float(value)], skipped = collect_features(logs, replace(opts, **{key: float(value)}))
-        except NotEnoughDataError:
-            continue
-    if not by_key:
-        raise NotEnoughDataError(f"no run holds a full segment for any candidate {key}")
-    return TuningCache(by_key, skipped)
-
-
-def tune(cache: TuningCache, opts: TrainOptions, grid: dict | None = None) -> tuple[TrainOptions, dict]:
-    """The method's leave-one-run-out search on the runs in ``cache`` only."""
-    if opts.method == "svm":
-        return tune_svm(cache.by_key, opts, grid)
-    if opts.method == "vibration":
-        return tune_vibration(cache.by_key[None], opts, grid)
-    grid = grid or GRIDS[opts.method]
-    return search_refit_and_smoothing(cache.by_key, opts, _feature_key(opts), [{}], grid["smooth"])
-
-
-def tuned_features(cache: TuningCache, opts: TrainOptions) -> list[SegmentFeatures]:
-    key = _feature_key(opts)
-    if key is None:
-        return [rebin(f, opts) for f in cache.by_key[None]]
-    return cache.by_key[float(getattr(opts, key))]
-
-
-def rebin(f: SegmentFeatures, opts: TrainOptions) -> SegmentFeatures:
-    """A vibration/svm run's features for another band and spacing, from its raw PSD."""
-    fr, p, extra = f.raw
-    if opts.frequency == "spatial":
-        return f  # the spatial grid does not depend on band or spacing
-    return replace(f, X=np.hstack([logpsd_from_psd(fr, p, tuple(opts.band_hz), opts.spacing_hz), extra]))
-
-
-def cv_units(feats: Sequence[SegmentFeatures], min_units: int = 3) -> list[SegmentFeatures]:
-    """The groups a search holds out: runs, or, with fewer than ``min_units`` runs (e.g. two
-    runs that each cross several terrains), each run's consecutive stretches of one terrain,
-    so that a search on one or two runs still has folds to train and score on."""
-    feats = list(feats)
-    if len(feats) >= min_units:
-        return feats
-    out = []
-    for f in feats:
-        lab = np.array([str(v) for v in f.y], dtype=object)
-        order = np.argsort(f.start_s, kind="stable")
-        cut = np.nonzero(lab[order][1:] != lab[order][:-1])[0] + 1
-        for k, idx in enumerate(np.split(order, cut)):
-            out.append(_take(f, np.sort(idx), f"{f.run}#{k}"))
-    return out
-
-
-def _take(f: SegmentFeatures, idx: np.ndarray, run: str) -> SegmentFeatures:
-    raw = f.raw
-    if isinstance(raw, tuple) and len(raw) == 3 and getattr(raw[1], "shape", (0,))[0] == f.n:
-        raw = (raw[0], raw[1][idx], raw[2][idx])
-    return SegmentFeatures(run, f.start_s[idx], f.end_s[idx], [f.side[i] for i in idx], f.X[idx],
-                           [f.y[i] for i in idx], raw, None if f.speed is None else f.speed[idx])
+def __getattr__(name: str) -> Any:
+    if name in _TUNING_NAMES:
+        from . import tuning
+        return getattr(tuning, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -8,8 +8,8 @@ from typing import Optional
 import typer
 
 from ..classify.modelfile import load_model_doc, save_model_doc
-from ..classify.pipeline import (METHODS, SKIPPABLE, TrainedModel, TrainOptions, skip_reason, summary, train,
-                                  tuning_cache)
+from ..classify.pipeline import METHODS, SKIPPABLE, TrainedModel, TrainOptions, skip_reason, summary, train
+from ..classify.tuning import tuning_cache
 from ..classify.evaluate import evaluate
 from ..errors import NotEnoughDataError, UsageError
 from ..io import load_runs

@@ -8,6 +8,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from terrainctl.classify.pipeline import (TrainOptions, features_for, leave_one_run_out, nested_leave_one_run_out,
@@ -76,3 +77,31 @@ def test_borealtc_nested_smoothing_choice(runs):
     assert ev.accuracy >= NESTED_FLOORS[0]
     assert ev.balanced_accuracy >= NESTED_FLOORS[1]
     assert ev.run_balanced_accuracy >= NESTED_FLOORS[2]
+
+
+def test_borealtc_husky_model_reidentified(runs):
+    """The built-in husky model is what identify_vehicle gives on these runs (docs/classify.md)."""
+    from terrainctl.vibration.model import husky
+    from terrainctl.vibration.sysid import identify_vehicle
+    model, report = identify_vehicle(runs, 70.0, 0.555, 0.6, "husky")
+    assert report["vertical"]["n_runs"] == 14
+    for got, shipped in ((model.g1, husky().g1), (model.g3, husky().g3)):
+        np.testing.assert_allclose(got.den, shipped.den, rtol=2e-3)
+        np.testing.assert_allclose(got.num, shipped.num, rtol=2e-3)
+
+
+def test_borealtc_leave_speed_out(runs):
+    """svm 2 s + stats: leave-speed-out within 5 points of leave-one-run-out on the same
+    segments (measured 77.0 % vs 79.0 %; 80.8 % LORO on all runs)."""
+    from terrainctl.classify.crossval import cross_validate
+    from terrainctl.classify.pipeline import collect_features
+    opts = TrainOptions(method="svm", segment_s=2.0, channels=IMU6, spacing_hz=2.0, stats_channels=PRO,
+                        label_from="dirname")
+    feats, skipped = collect_features(runs, opts)
+    res = cross_validate(feats, opts)
+    lso = res["leave_speed_out"]
+    print(f"\nLORO {res['accuracy']:.3f}, leave-speed-out {lso['accuracy']:.3f} vs "
+          f"{lso['same_runs_leave_one_run_out']['accuracy']:.3f}, not scorable {lso['not_scorable']}")
+    assert not skipped and res["accuracy"] >= 0.78
+    assert lso["accuracy"] >= lso["same_runs_leave_one_run_out"]["accuracy"] - 0.05
+    assert set(lso["not_scorable"]) == {"FLOORING"}  # every flooring run is in the slower half

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from terrainctl.classify import pipeline
+from terrainctl.classify import tuning
 from terrainctl.classify.evaluate import evaluate
 from terrainctl.classify.pipeline import (SVM_GRID, TrainOptions, leave_one_run_out, nested_leave_one_run_out,
                                           svm_features_by_segment, train, tune_svm)
@@ -64,13 +64,13 @@ def test_nested_search_never_sees_the_held_out_run(small_runs, monkeypatch):
     opts = TrainOptions(method="svm", label_from="sidecar")
     by_segment = svm_features_by_segment(small_runs, opts, grid)
     seen: list[set[str]] = []
-    real = pipeline.tune_svm
+    real = tuning.tune_svm
 
     def spy(inner, o, g=None):
         seen.append({f.run for feats in inner.values() for f in feats})
         return real(inner, o, g)
 
-    monkeypatch.setattr(pipeline, "tune_svm", spy)
+    monkeypatch.setattr(tuning, "tune_svm", spy)
     ev, choices = nested_leave_one_run_out(by_segment, opts, grid)
     all_runs = {f.run for f in by_segment[2.0]}
     assert len(seen) == len(all_runs) == len(choices)
