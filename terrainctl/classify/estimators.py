@@ -95,26 +95,25 @@ class PairwiseVoting:
             self.pairs_.append({"a": a, "b": b, "d": d, "mean_a": float(da.mean()),
                                 "sd_a": float(max(da.std(), 1e-12)), "mean_b": float(db.mean()),
                                 "sd_b": float(max(db.std(), 1e-12))})
-        return self
+        return self._pack()
 
     def project(self, X: np.ndarray) -> np.ndarray:
         """W = S^-1 U^T y for each row y (after subtracting the training mean)."""
         return ((np.asarray(X, dtype=np.float64) - self.mean_) @ self.U_) / self.S_
 
-    def _pair_arrays(self) -> tuple:
-        if getattr(self, "_packed_for", None) is not self.pairs_:
-            idx = {c: i for i, c in enumerate(self.classes_)}
-            pr = self.pairs_
-            self._packed = (np.stack([p["d"] for p in pr], axis=1),
-                            np.array([[p["mean_a"], p["mean_b"]] for p in pr]).T,
-                            np.array([[p["sd_a"], p["sd_b"]] for p in pr]).T,
-                            np.array([idx[p["a"]] for p in pr]), np.array([idx[p["b"]] for p in pr]))
-            self._packed_for = pr
-        return self._packed
+    def _pack(self) -> "PairwiseVoting":
+        """The pairs' discriminants and statistics as arrays (set by fit and from_params)."""
+        idx = {c: i for i, c in enumerate(self.classes_)}
+        pr = self.pairs_
+        self.packed_ = (np.stack([p["d"] for p in pr], axis=1),
+                        np.array([[p["mean_a"], p["mean_b"]] for p in pr]).T,
+                        np.array([[p["sd_a"], p["sd_b"]] for p in pr]).T,
+                        np.array([idx[p["a"]] for p in pr]), np.array([idx[p["b"]] for p in pr]))
+        return self
 
     def votes(self, X: np.ndarray) -> np.ndarray:
         """(n, n_classes, 3): positive, negative and "unknown" votes of each class."""
-        D, mean, sd, ia, ib = self._pair_arrays()
+        D, mean, sd, ia, ib = self.packed_
         dy = self.project(X) @ D                      # (n, n_pairs): d(y) of every pair
         ma = np.abs(dy - mean[0]) / sd[0]             # Mahalanobis distance to class a
         mb = np.abs(dy - mean[1]) / sd[1]
@@ -179,7 +178,10 @@ class PairwiseVoting:
             raise ModelFileError("vibration model: PCA matrices do not match the feature size")
         if len(m.pairs_) != len(m.classes_) * (len(m.classes_) - 1) // 2:
             raise ModelFileError("vibration model: wrong number of pairwise discriminants")
-        return m
+        if any(pr["d"].size != m.p_ for pr in m.pairs_) or \
+                any(pr["a"] not in m.classes_ or pr["b"] not in m.classes_ for pr in m.pairs_):
+            raise ModelFileError("vibration model: a discriminant does not match the classes or components")
+        return m._pack()
 
 
 def left_singular(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -230,7 +232,7 @@ class PNN(_Standardised):
         self.train_ = Z
         self.train_y_ = np.array([classes.index(v) for v in y], dtype=np.int64)
         self.sigma_ = float(self.sigma) if self.sigma else self._select_sigma(Z)
-        return self
+        return self._index_classes()
 
     def _select_sigma(self, Z: np.ndarray) -> float:
         sub = Z if Z.shape[0] <= 1500 else Z[np.linspace(0, Z.shape[0] - 1, 1500).astype(int)]
@@ -247,20 +249,20 @@ class PNN(_Standardised):
                 best, best_acc = s, acc
         return float(best)
 
-    def _class_slices(self) -> list[slice]:
-        if getattr(self, "_slices_for", None) is not self.train_y_:
-            order = np.argsort(self.train_y_, kind="stable")
-            self.train_, self.train_y_ = self.train_[order], self.train_y_[order]
-            self._sq = (self.train_ * self.train_).sum(1)
-            edges = np.searchsorted(self.train_y_, np.arange(len(self.classes_) + 1))
-            self._slices = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
-            self._slices_for = self.train_y_
-        return self._slices
+    def _index_classes(self) -> "PNN":
+        """Training rows sorted by class, their squared norms and each class's slice (set by
+        fit and from_params, so prediction never changes the object)."""
+        order = np.argsort(self.train_y_, kind="stable")
+        self.train_, self.train_y_ = self.train_[order], self.train_y_[order]
+        self.sq_ = (self.train_ * self.train_).sum(1)
+        edges = np.searchsorted(self.train_y_, np.arange(len(self.classes_) + 1))
+        self.slices_ = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+        return self
 
     def log_density(self, X: np.ndarray) -> np.ndarray:
-        slices = self._class_slices()
+        slices = self.slices_
         Z = self._scale(X)
-        d2 = np.maximum((Z * Z).sum(1)[:, None] + self._sq[None, :] - 2 * Z @ self.train_.T, 0.0)
+        d2 = np.maximum((Z * Z).sum(1)[:, None] + self.sq_[None, :] - 2 * Z @ self.train_.T, 0.0)
         logk = d2 * (-1.0 / (2 * self.sigma_ ** 2 * self.train_.shape[1]))
         out = np.empty((Z.shape[0], len(slices)))
         for c, sl in enumerate(slices):
@@ -297,7 +299,7 @@ class PNN(_Standardised):
         if m.train_.shape[1] != m.mu_.size or m.train_y_.size != m.train_.shape[0] or \
                 set(np.unique(m.train_y_)) != set(range(len(m.classes_))) or m.sigma_ <= 0:
             raise ModelFileError("PNN model: inconsistent training set")
-        return m
+        return m._index_classes()
 
 
 def _sqdist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
