@@ -193,10 +193,10 @@ def tune_vibration(feats: Sequence[SegmentFeatures], opts: TrainOptions,
 
 # ----------------------------------------------------------------------------- any method's search
 # Fixed before any score was seen (like SVM_GRID): TIC's travel per segment a factor of two
-# either side of the default, MCR's window as given; both with svm's smoothing values.
+# either side of the default, MCR's window as given (--window); both with svm's smoothing values.
 GRIDS: dict[str, dict[str, tuple]] = {
     "tic": {"segment_m": (0.5, 1.0, 2.0), "smooth": SVM_GRID["smooth"]},
-    "mcr": {"mcr_window_s": (10.0,), "smooth": SVM_GRID["smooth"]},
+    "mcr": {"mcr_window_s": (), "smooth": SVM_GRID["smooth"]},  # () = the window given (--window)
 }
 
 
@@ -226,7 +226,7 @@ def tuning_cache(logs: Sequence[Log], opts: TrainOptions, grid: dict[str, tuple]
         return TuningCache({None: feats}, skipped)
     grid = grid or (SVM_GRID if opts.method == "svm" else GRIDS[opts.method])
     by_key, skipped = {}, []
-    for value in grid[key]:
+    for value in grid[key] or (getattr(opts, key),):
         try:
             by_key[float(value)], skipped = collect_features(logs, replace(opts, **{key: float(value)}))
         except NotEnoughDataError:
