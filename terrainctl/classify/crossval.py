@@ -179,9 +179,9 @@ def same_segments(actual: Sequence[str], predicted: Sequence[str], runs: Sequenc
 
 def expectation(loro: Evaluation, lso: dict[str, Any] | None, loro_moving: Evaluation | None) -> str:
     if lso is None:
-        return ("expect about the leave-one-run-out figure on new runs driven like these (the runs do "
-                "not span two speeds, so no leave-speed-out score); the run spread shows how far one "
-                "run can fall below it")
+        return ("expect about the leave-one-run-out figure on new runs driven like these (no "
+                "leave-speed-out score: the runs' speeds are unknown or do not span two); the run spread "
+                "shows how far one run can fall below it")
     gap = (loro_moving.accuracy - lso["evaluation"].accuracy) if loro_moving is not None else float("nan")
     return (f"on new runs at the training speeds expect about the leave-one-run-out figure; at speeds "
             f"outside them expect the leave-speed-out figure ({gap * 100:.1f} points below leave-one-run-out "

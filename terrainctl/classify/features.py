@@ -82,12 +82,21 @@ def psd_features(log: Log, spec: PSDSpec, label_from: str | None) -> SegmentFeat
         raise ChannelMissingError(f"{log.label}: motion features and spatial frequency need wheel_speed_l/r")
     seg = cut_segments(log, cols, spec.segment_s, spec.rate_hz)
     X, raw = psd_matrix(seg.data, seg.rate_hz, spec)
-    speed = motion_from_wheels(seg.data[:, -2:])[:, 0] if log.has(*WHEELS) and spec.needs_wheels() else None
-    if speed is None and log.has(*WHEELS):
-        w = cut_segments(log, list(WHEELS), spec.segment_s, seg.rate_hz)
-        speed = np.interp(seg.start_s, w.start_s, motion_from_wheels(w.data)[:, 0]) if w.n else None
+    speed = _forward_speed(log, seg)
     y = segment_labels(log, seg.start_s, seg.end_s, label_from) if label_from else [None] * seg.n
     return SegmentFeatures(log.label, seg.start_s, seg.end_s, ["both"] * seg.n, X, y, raw=raw, speed=speed)
+
+
+def _forward_speed(log: Log, seg) -> np.ndarray | None:
+    """Per-segment forward speed |v| (m/s): from the wheel speeds, else the odometry or
+    commanded speed cut_segments averaged, else None (leave-speed-out then has no speeds)."""
+    mid = 0.5 * (seg.start_s + seg.end_s)
+    if log.has(*WHEELS):
+        w = log.aligned(list(WHEELS))
+        v = np.abs(0.5 * (w[WHEELS[0]].to_numpy() + w[WHEELS[1]].to_numpy()))
+        return np.interp(mid, w["t"].to_numpy(), v)
+    sp = np.asarray(seg.speed, dtype=np.float64)
+    return sp.copy() if sp.size == seg.n and np.isfinite(sp).any() else None
 
 
 def tic_features(log: Log, spec: TICSpec, vehicle: VehicleModel, label_from: str | None) -> SegmentFeatures:
@@ -98,11 +107,7 @@ def tic_features(log: Log, spec: TICSpec, vehicle: VehicleModel, label_from: str
         yr = segment_labels(log, seg.start_s, seg.end_s, label_from, side="right")
     else:
         yl = yr = [None] * seg.n
-    forward = None
-    if log.has(*WHEELS):
-        w = log.aligned(list(WHEELS))
-        v = np.abs(0.5 * (w[WHEELS[0]].to_numpy() + w[WHEELS[1]].to_numpy()))
-        forward = np.interp(0.5 * (seg.start_s + seg.end_s), w["t"].to_numpy(), v)
+    forward = _forward_speed(log, seg)
     speed = None if forward is None else np.concatenate([forward, forward])
     return SegmentFeatures(log.label, np.concatenate([seg.start_s, seg.start_s]),
                            np.concatenate([seg.end_s, seg.end_s]),
