@@ -5,7 +5,6 @@ The pipeline looks methods up here instead of branching on their names."""
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 from ..errors import UsageError
@@ -189,6 +188,3 @@ def estimator_from_params(kind: str | None, params: dict[str, Any]) -> Any:
         return table[kind].from_params(params)
     raise ModelFileError(f"unknown estimator {kind!r} in model file")
 
-
-def with_options(opts: "TrainOptions", fields: dict[str, Any]) -> "TrainOptions":
-    return replace(opts, tune=False, **fields)
