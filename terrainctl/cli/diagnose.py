@@ -104,7 +104,7 @@ def diagnose_cmd(
     strict: bool = STRICT_OPT,
     msg_dir: Optional[Path] = MSG_DIR_OPT,
 ) -> None:
-    """Compare a model with measurements and name the missing effect. Shows where the model fails."""
+    """Compare a model with measurements; name the missing effect. Shows where the model fails."""
     if model not in MODELS:
         raise UsageError(f"--model must be one of {', '.join(MODELS)}, not {model!r}")
     if bootstrap < 0 or replicates < 1 or max_steps < 1:

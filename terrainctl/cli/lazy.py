@@ -23,7 +23,8 @@ from .naming import NamedGroup, first_sentence
 # command -> the cli modules that register it (order = order in --help)
 COMMAND_MODULES: MappingProxyType[str, tuple[str, ...]] = MappingProxyType({
     "info": ("info",), "profiles": ("info",), "export": ("export",), "fit": ("fit",),
-    "train": ("classify",), "classify": ("classify",), "report": ("report",),
+    "train": ("classify",), "classify": ("classify",),
+    "identify-vehicle": ("classify",), "report": ("report",),
     "batch": ("batch",), "diagnose": ("diagnose",), "effects": ("diagnose",),
     "simulate": ("simulate_testbed", "simulate_vibration", "simulate_robot"),
 })

@@ -39,7 +39,7 @@ METAVARS: dict[str, str] = {
     "--title": "TEXT", "--executor": "NAME", "--scheduler": "ADDRESS", "--load": "NEWTONS",
     "--duration": "S", "--speed": "M/S", "--sweep": "SHAPE", "--format": "FORMAT",
     "--terrain": "TERRAIN", "--left": "TERRAIN", "--right": "TERRAIN", "--robot": "ROBOT",
-    "--amplitude": "DEG/S", "--t0": "S", "--period-step": "S", "--period-min": "S", "--hold": "S",
+    "--amplitude": "DEG/S", "--mass": "KG", "--track": "M", "--wheelbase": "M", "--t0": "S", "--period-step": "S", "--period-min": "S", "--hold": "S",
 }
 ARGUMENTS: dict[str, str] = {"logs": "LOG", "command": "COMMAND"}
 BY_TYPE: dict[str, str] = {"int": "N", "float": "X", "path": "PATH", "str": "TEXT"}
