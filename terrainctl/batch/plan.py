@@ -91,8 +91,8 @@ def collect_inputs(patterns: list[str], manifest: Path | None = None,
         if not hits:
             res.unmatched.append(spec)
         for h in hits:
-            # Truth sidecars sit beside simulated logs and match "*" globs; they are not logs.
-            if h.endswith(".truth.json"):
+            # Truth sidecars and metadata files sit beside logs and match "*" globs; not logs.
+            if h.endswith((".truth.json", ".meta.json")):
                 continue
             real = os.path.realpath(h)
             if real not in seen:
@@ -171,9 +171,10 @@ def _newest_input_mtime(paths: Iterable[str]) -> float:
                 newest = max(newest, pp.stat().st_mtime)
             else:
                 newest = max(newest, pp.stat().st_mtime)
-            side = pp.with_name(pp.name + ".truth.json")
-            if side.is_file():
-                newest = max(newest, side.stat().st_mtime)
+            for suffix in (".truth.json", ".meta.json"):
+                side = pp.with_name(pp.name + suffix)
+                if side.is_file():
+                    newest = max(newest, side.stat().st_mtime)
         except OSError:
             return float("inf")
     return newest

@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from ..errors import UsageError
-from ..io import WRITE_FORMATS, write_log
+from ..io import WRITE_FORMATS, log_metadata, write_log
 from ..log import Log
 from .common import info
 
@@ -43,6 +43,8 @@ def parse_effects(specs: list[str] | None) -> list[tuple[str, dict[str, float]]]
 def write_simulated(log: Log, truth: dict, output: Path, fmt: str) -> None:
     if fmt not in WRITE_FORMATS:
         raise UsageError(f"--format must be one of {', '.join(WRITE_FORMATS)}")
-    write_log(log, output, fmt, truth=truth)
-    info(f"wrote {output} ({fmt}, {log.duration_s:.1f} s, {len(log.channels)} channels) "
-         f"and {output.name}.truth.json")
+    # Owner-knowable facts (geometry, vehicle) go to <log>.meta.json, the answers to
+    # <log>.truth.json: a real log comes with the first, never the second.
+    write_log(log, output, fmt, truth=truth, metadata=log_metadata(log))
+    info(f"wrote {output} ({fmt}, {log.duration_s:.1f} s, {len(log.channels)} channels), "
+         f"{output.name}.meta.json and {output.name}.truth.json")

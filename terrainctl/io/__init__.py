@@ -3,6 +3,15 @@
 ``load_log`` treats all given paths as one run (several CSV files at different rates);
 ``load_runs`` groups paths into runs for analyses over many logs. Format-specific readers
 live in their own modules; this facade only dispatches.
+
+Two JSON files may sit beside a log (``<log>.meta.json`` and ``<log>.truth.json``):
+- the **metadata** file holds what the owner of the robot or testbed knows (wheel radius and
+  width, track width, vehicle model, sensor placement, drive constants; docs/formats.md). A
+  user can write it by hand for a real log. Its ``geometry`` goes to ``log.meta["geometry"]``
+  (over the profile's), the rest to ``log.meta["metadata"]``; analyses read these.
+- the **truth** sidecar holds a simulator's answers (soil, terrain, effects, parameters). It is
+  kept in ``log.meta["truth"]`` for scoring only (``--label-from sidecar``, evaluation, the
+  truth rows of reports); no analysis reads it (tests/diagnose/test_no_truth.py).
 """
 
 from __future__ import annotations
@@ -17,6 +26,9 @@ from . import detect
 from .profiles import Profile, builtin_profiles, load_profile
 
 SIDECAR_SUFFIX = ".truth.json"
+METADATA_SUFFIX = ".meta.json"
+# Metadata keys a file may hold; geometry values are positive lengths in metres.
+METADATA_KEYS = ("geometry", "vehicle", "sensors", "drive", "notes")
 WRITE_FORMATS = ("csv", "mcap", "mcap-json", "bag", "ros2")
 
 
@@ -33,6 +45,42 @@ def read_sidecar(log_path: str | Path) -> dict | None:
         return json.loads(sp.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise InputError(f"{sp}: unreadable truth sidecar ({exc})") from None
+
+
+def metadata_path(log_path: str | Path) -> Path:
+    p = Path(log_path)
+    return p.with_name(p.name + METADATA_SUFFIX)
+
+
+def read_metadata(log_path: str | Path) -> dict | None:
+    """The owner-knowable metadata file beside a log, validated (None when there is none)."""
+    mp = metadata_path(log_path)
+    if not mp.is_file():
+        return None
+    try:
+        meta = json.loads(mp.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{mp}: unreadable metadata file ({exc})") from None
+    if not isinstance(meta, dict):
+        raise InputError(f"{mp}: metadata must be a JSON object")
+    unknown = sorted(set(meta) - set(METADATA_KEYS))
+    if unknown:
+        raise InputError(f"{mp}: unknown metadata key(s) {', '.join(unknown)} "
+                         f"(allowed: {', '.join(METADATA_KEYS)})")
+    geo = meta.get("geometry", {})
+    if not isinstance(geo, dict):
+        raise InputError(f"{mp}: 'geometry' must be an object of lengths in metres")
+    for key, val in geo.items():
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not val > 0:
+            raise InputError(f"{mp}: geometry {key} must be a positive number (m), not {val!r}")
+    return meta
+
+
+def log_metadata(log: Log) -> dict:
+    """The owner-knowable part of ``log.meta`` in the metadata file's shape."""
+    meta = {"geometry": dict(log.meta.get("geometry") or {})}
+    meta.update({k: v for k, v in (log.meta.get("metadata") or {}).items() if k in METADATA_KEYS})
+    return meta
 
 
 def _auto_csv_profile(paths: list[Path]) -> Profile:
@@ -80,6 +128,10 @@ def load_log(paths: list[str | Path], profile: str | Profile | None = None,
     log.meta.setdefault("profile", prof.name if prof else log.meta.get("profile", ""))
     if prof is not None and prof.geometry:
         log.meta.setdefault("geometry", dict(prof.geometry))
+    meta = read_metadata(ps[0])
+    if meta is not None:
+        log.meta["geometry"] = {**(log.meta.get("geometry") or {}), **meta.get("geometry", {})}
+        log.meta["metadata"] = {k: v for k, v in meta.items() if k != "geometry"}
     truth = read_sidecar(ps[0])
     if truth is not None:
         log.meta["truth"] = truth
@@ -136,8 +188,11 @@ def load_runs(paths: list[str | Path], profile: str | Profile | None = None,
     return [load_log(g, prof, msg_dir) for g in group_runs(paths)]
 
 
-def write_log(log: Log, path: str | Path, fmt: str, truth: dict | None = None) -> None:
-    """Write ``log`` in ``fmt`` (one of WRITE_FORMATS) atomically, with an optional truth sidecar."""
+def write_log(log: Log, path: str | Path, fmt: str, truth: dict | None = None,
+              metadata: dict | None = None) -> None:
+    """Write ``log`` in ``fmt`` (one of WRITE_FORMATS) atomically, with an optional metadata
+    file (owner-knowable: geometry, vehicle, sensors) and truth sidecar (answers, scoring only).
+    A simulated log (``truth`` given) always gets its metadata file, from ``log_metadata``."""
     if fmt not in WRITE_FORMATS:
         raise UsageError(f"unknown output format {fmt!r}; choose one of {', '.join(WRITE_FORMATS)}")
     if fmt == "csv":
@@ -146,6 +201,10 @@ def write_log(log: Log, path: str | Path, fmt: str, truth: dict | None = None) -
     else:
         from .ros_write import write_ros
         write_ros(log, path, fmt)
+    from .atomic import write_text_atomic
+    if metadata is None and truth is not None:
+        metadata = log_metadata(log)
+    if metadata is not None:
+        write_text_atomic(metadata_path(path), json.dumps(metadata, indent=2, sort_keys=True) + "\n")
     if truth is not None:
-        from .atomic import write_text_atomic
         write_text_atomic(sidecar_path(path), json.dumps(truth, indent=2, sort_keys=True) + "\n")

@@ -89,9 +89,8 @@ class RunAnalysis:
 
 
 def terrain_of(log: Log) -> str:
-    truth = log.meta.get("truth") or {}
-    if truth.get("terrain"):
-        return str(truth["terrain"])
+    """The terrain channel's most common label, else the run folder (BorealTC), else unknown;
+    never the simulator's truth sidecar."""
     if log.has("terrain"):
         vals = [v for v in log.channels["terrain"].v if isinstance(v, str) and v]
         if vals:

@@ -30,11 +30,9 @@ class SlipPoint:
 
 
 def track_width(log: Log) -> float | None:
-    for src in (log.meta.get("geometry") or {}, (log.meta.get("truth") or {}).get("geometry") or {}):
-        tw = src.get("track_width")
-        if tw:
-            return float(tw)
-    return None
+    # Profile geometry or the log's metadata file; never the simulator's truth sidecar.
+    tw = (log.meta.get("geometry") or {}).get("track_width")
+    return float(tw) if tw else None
 
 
 def odometry_rate(log: Log) -> Channel | None:

@@ -97,7 +97,7 @@ def build(runs: list[Log], opts: Any) -> Section:
     if trows:
         sec.tables.append(Table(["terrain", "runs", "segments", "I_max (A)", "K (rad/s)",
                                  "fit exp (%)", "noise delta (A)", "w_diff at low / high frequency"], trows,
-                                caption="Per terrain (from the simulator's truth, the terrain "
+                                caption="Per terrain (from the terrain "
                                         "channel or the folder name)."))
     if d["by_speed"] and len(d["by_speed"]) > 1:
         srows = []

@@ -548,6 +548,7 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
     geometry = {"wheel_radius": rp.wheel_radius, "track_width": rp.track_effective,
                 "track_physical": rp.track_physical}
     log.meta["geometry"] = dict(geometry)
+    log.meta["metadata"] = {"vehicle": rp.name}
 
     settle = 3.0 / (2 * np.pi * rp.bandwidth_hz * rp.damping)
     groups = []

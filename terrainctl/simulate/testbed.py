@@ -252,7 +252,11 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
                   "samples": p.n} for p in plans],
     }
     log.meta["truth"] = truth
+    # What the testbed's owner knows (goes to the <log>.meta.json file analyses read); the soil,
+    # the effects and every other answer stay in the truth sidecar, for scoring only.
     log.meta["geometry"] = dict(truth["geometry"])
+    log.meta["metadata"] = {"vehicle": "single-wheel testbed",
+                            "drive": {"torque_constant": drive["kt"], "current_offset": drive["i0"]}}
     log.run = f"testbed-{soil_obj.name}"
     return log, truth
 

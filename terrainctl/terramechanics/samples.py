@@ -69,17 +69,14 @@ class TestbedSamples:
 
 def wheel_geometry(log: Log, wheel_radius: Optional[float] = None,
                    wheel_width: Optional[float] = None) -> Wheel:
-    """Options first, then the profile geometry, then the simulator's truth sidecar."""
+    """Options first, then the log's metadata file (<log>.meta.json) or profile geometry.
+    Never the simulator's truth sidecar: a real log has none."""
     geo = dict(log.meta.get("geometry") or {})
-    truth = log.meta.get("truth") or {}
-    tw = truth.get("wheel") or {}
-    tg = truth.get("geometry") or {}
-    r = wheel_radius if wheel_radius is not None else (
-        geo.get("wheel_radius") or tg.get("wheel_radius") or tw.get("radius"))
-    b = wheel_width if wheel_width is not None else (
-        geo.get("wheel_width") or tg.get("wheel_width") or tw.get("width"))
+    r = wheel_radius if wheel_radius is not None else geo.get("wheel_radius")
+    b = wheel_width if wheel_width is not None else geo.get("wheel_width")
     if r is None or b is None:
-        raise UsageError(f"{log.label}: wheel geometry unknown; give --wheel-radius and --wheel-width (m)")
+        raise UsageError(f"{log.label}: wheel geometry unknown; give --wheel-radius and --wheel-width (m) "
+                         "or write them into <log>.meta.json (docs/formats.md)")
     r, b = float(r), float(b)
     if not (r > 0 and b > 0):
         raise UsageError(f"wheel radius and width must be positive (got r={r}, b={b})")

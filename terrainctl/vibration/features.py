@@ -206,9 +206,6 @@ def run_speed(log: Log) -> float:
         v = float(np.nanmedian(np.abs(0.5 * (df["wheel_speed_l"] + df["wheel_speed_r"]))))
         if v > 0:
             return v
-    truth = log.meta.get("truth") or {}
-    if truth.get("speed_m_s"):
-        return float(truth["speed_m_s"])
     raise NotEnoughDataError(f"{log.label}: no speed (odom_speed/cmd_speed) to map spectra to spatial frequency")
 
 
