@@ -92,7 +92,9 @@ def diagnose_cmd(
     selftest: bool = typer.Option(False, "--selftest", help="Print false-alarm and recovery rates on fresh simulated replicates."),
     replicates: int = typer.Option(5, "--replicates", help="--selftest: replicates per case."),
     seed: int = typer.Option(0, "--seed", help="Random seed (bootstrap, black-box model, selftest)."),
-    soil: Optional[str] = typer.Option(None, "--soil", help="soil/drawbar: reference soil for n (and bulldozing in drawbar); default from the sidecar, else dry_sand."),
+    soil: Optional[str] = typer.Option(None, "--soil", help="soil/drawbar: soil whose unit weight (and, for drawbar, c and phi) shapes the bulldozing term; default dry_sand shape, 15 kN/m^3. Nothing of it is held fixed in the fit."),
+    known: Optional[str] = typer.Option(None, "--known", help="soil: hold known parameters fixed, as in fit, e.g. n=0.79,k_c=102,k_phi=5301 (soil-table units)."),
+    pressure_sinkage: Optional[str] = typer.Option(None, "--pressure-sinkage", help="soil: hold n, k_c, k_phi fixed at this soil-table entry, as in fit; --known overrides it."),
     wheel_radius: Optional[float] = typer.Option(None, "--wheel-radius", help="Wheel radius r (m)."),
     wheel_width: Optional[float] = typer.Option(None, "--wheel-width", help="Wheel width b (m)."),
     torque_constant: Optional[float] = typer.Option(None, "--torque-constant", help="Torque from motor_current: T = kt (I - I0), kt in N*m/A."),
@@ -123,8 +125,13 @@ def diagnose_cmd(
     from ..io import load_runs
     runs = load_runs(logs, profile, msg_dir)
     kw = {}
+    if (known or pressure_sinkage) and model != "soil":
+        raise UsageError("--known and --pressure-sinkage apply to --model soil only")
     if model in ("soil", "drawbar"):
         kw = dict(soil=soil, wheel_radius=wheel_radius, wheel_width=wheel_width)
+        if model == "soil":
+            from .fit import _known_option
+            kw["known"] = _known_option(pressure_sinkage, known)
         if torque_constant is not None:
             kw.update(torque_constant=torque_constant, current_offset=current_offset)
     res = diagnose(runs, model, with_=list(with_ or []), effects_files=files, bootstrap=bootstrap,

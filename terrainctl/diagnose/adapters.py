@@ -6,15 +6,14 @@ named, bounded parameters. The physics is imported from terramechanics/ and mcr/
 
 from __future__ import annotations
 
-import math
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
 from ..errors import NotEnoughDataError, UsageError
 from ..log import Log
-from .model import Dataset, ModelAdapter, Param, make_dataset
+from .model import Dataset, ModelAdapter, Param, Problem, make_dataset
 
 TESTBED_COLUMNS = {
     "t": "time (s)", "run": "run label", "W": "normal load (N)", "T": "wheel torque (N*m)",
@@ -48,21 +47,12 @@ def _per_run_integral(v: np.ndarray, t: np.ndarray, runs: np.ndarray) -> np.ndar
     return out
 
 
-def _reference_soil(logs: Sequence[Log], soil: Any) -> Any:
-    from ..terramechanics.soils import SOILS, Soil, get_soil
-    if soil is not None:
-        return get_soil(soil)
-    for log in logs:
-        truth = log.meta.get("truth") or {}
-        s = truth.get("soil")
-        if isinstance(s, dict) and all(k in s for k in ("n", "k_c", "k_phi")):
-            return Soil.from_dict(s)
-        if isinstance(s, str):
-            try:
-                return get_soil(s)
-            except UsageError:
-                pass
-    return SOILS["dry_sand"]
+def _reference_soil(soil: Any) -> Any:
+    """The soil named by --soil, else dry sand: only the shape of the drawbar model's
+    bulldozing term (and the soil model's unit weight) comes from it, never a fitted parameter.
+    Never read from a simulator's truth sidecar (a real log has none)."""
+    from ..terramechanics.soils import SOILS, get_soil
+    return get_soil(soil) if soil is not None else SOILS["dry_sand"]
 
 
 def testbed_frame(logs: Sequence[Log], wheel_radius: float | None = None,
@@ -108,109 +98,91 @@ def testbed_frame(logs: Sequence[Log], wheel_radius: float | None = None,
     return frame, wheel, notes
 
 
-class _ContactCache:
-    """The last few Wong–Reece contact sums (wong_reece.ContactSums), by their exact inputs.
-
-    The sums hold all of the quadrature; c, phi, K and the shear scale only recombine them. So a
-    finite-difference column of c, phi or K, of an effect added to the forces (bulldozing,
-    dynamics, temperature-torque) or of the shear scale (rate-shear), and the plain forces an
-    effect is compared against, cost a recombination instead of a quadrature."""
-
-    def __init__(self, budget_bytes: float = 64e6, max_entries: int = 8) -> None:
-        self.budget = budget_bytes
-        self.max_entries = max_entries
-        self.entries: list[tuple[tuple, tuple[np.ndarray, ...], Any]] = []
-
-    def get(self, wheel: Any, theta1: np.ndarray, slip: np.ndarray, c1: float, c2: float,
-            n: float, k: float, shear_radius: Any, nodes: int) -> Any:
-        from ..terramechanics.wong_reece import contact_sums
-        rs = None if shear_radius is None else np.asarray(shear_radius, dtype=np.float64)
-        arrays = (np.asarray(theta1, dtype=np.float64), np.asarray(slip, dtype=np.float64)) \
-            + ((rs,) if rs is not None and rs.ndim else ())
-        key = (float(wheel.radius), float(wheel.width), float(c1), float(c2), float(n), float(k),
-               int(nodes), None if rs is None or rs.ndim else float(rs), len(arrays))
-        for pos, (k0, a0, sums) in enumerate(self.entries):
-            if k0 == key and all(np.array_equal(a, b) for a, b in zip(a0, arrays)):
-                self.entries.insert(0, self.entries.pop(pos))
-                return sums
-        sums = contact_sums(arrays[0], arrays[1], wheel, c1, c2, n, k, shear_radius=shear_radius,
-                            nodes=nodes)
-        # ~12 float arrays per entry: keep within the memory budget on large datasets.
-        keep = int(max(1, min(self.max_entries, self.budget // (96 * max(arrays[0].size, 1)))))
-        self.entries = [(key, tuple(a.copy() for a in arrays), sums)] + self.entries[:keep - 1]
-        return sums
+def soil_forces(context: Mapping[str, Any], theta: Mapping[str, float], data: pd.DataFrame, *,
+                shear_scale: Any = 1.0, shear_radius: Any = None) -> dict[str, np.ndarray]:
+    """z, T, DP (and the balanced W) of the load-balanced Wong–Reece wheel (the estimator of
+    `fit --model soil --method wong-reece`) for the soil adapter's free parameters theta plus
+    the parameters the user gave as known."""
+    p = {**context["fixed"], **theta}
+    b = context["model"].balanced(p, data["theta1"].to_numpy(float), data["slip"].to_numpy(float),
+                                  data["W"].to_numpy(float), data["balance_slope"].to_numpy(float),
+                                  shear_scale=shear_scale, shear_radius=shear_radius)
+    return b.outputs()
 
 
-_CONTACT = _ContactCache()
-
-
-def soil_forces(context: dict[str, Any], theta: dict[str, float], data: pd.DataFrame,
-                theta1: Any = None, *, shear_scale: Any = 1.0,
-                shear_radius: Any = None) -> dict[str, np.ndarray]:
-    """W, T, DP of the Wong–Reece wheel for the soil adapter's parameters theta (K, c, phi, k,
-    c1, c2; n from the context) at the logged sinkage, or at entry angle theta1 when given."""
-    from ..terramechanics.wong_reece import forces_from_sums
-    th1 = data["theta1"].to_numpy(float) if theta1 is None else theta1
-    sums = _CONTACT.get(context["wheel"], th1, data["slip"].to_numpy(float), theta["c1"],
-                        theta["c2"], context["n"], theta["k"], shear_radius,
-                        context.get("nodes", SoilAdapter.nodes))
-    W, T, DP = forces_from_sums(sums, 0.0, theta["K"], theta["c"], theta["phi"], shear_scale)
-    return {"W": W, "T": T, "DP": DP}
+# Typical magnitudes of the soil parameters for the optimizer's scaling (SI).
+SOIL_SCALES = {"c": 1e3, "phi": 0.1, "k": 0.005, "n": 0.1, "c1": 0.1, "c2": 0.1}
+GAMMA_DEFAULT = 15000.0   # N/m^3, soil unit weight in the bulldozing term when --soil is not given
 
 
 class SoilAdapter(ModelAdapter):
-    """Wong–Reece rigid wheel fitted jointly to W, T and DP (measured sinkage gives theta1).
+    """The Wong–Reece wheel exactly as `fit --model soil --method wong-reece` fits it.
 
-    Free: c, phi, k (shear), K = k_c/b + k_phi (pressure modulus), c1, c2 (theta_m). n is fixed
-    from the reference soil: with one wheel width the pressure terms trade off against each
-    other. c1, c2 are free because the textbook 0.43/0.32 moves phi by ~8 deg when wrong, and DP
-    is fitted because W and T alone leave c1, c2 poorly identified (docs/diagnose.md)."""
+    Free: c, phi, k, n, K = k_c/b + k_phi, c1, c2 (all seven, minus those given as known with
+    --known / --pressure-sinkage). The baseline is the estimator's own solution: theta1 from the
+    W balance, outputs z, T and DP (when logged) each weighted by the estimator's noise scale, so
+    fit and the diagnose baseline give the same parameters. Effects attach to that model. Where
+    the data do not identify a parameter the estimator's warnings say so (dataset notes)."""
 
     name = "soil"
-    description = "Wong–Reece rigid wheel on deformable soil, fitted to W, T and DP"
-    not_features = ("W", "T", "DP", "motor_current", "normal_load", "wheel_torque", "drawbar_pull")
-    columns_doc = TESTBED_COLUMNS
+    description = "Wong–Reece rigid wheel on deformable soil, load-balanced, fitted to z, T and DP"
+    not_features = ("W", "T", "DP", "z", "theta1", "balance_slope", "motor_current", "normal_load",
+                    "wheel_torque", "drawbar_pull", "sinkage")
+    columns_doc = {**TESTBED_COLUMNS,
+                   "balance_slope": "d ln W / d ln theta1 of the load balance (from the estimator)"}
     nodes = 8   # Gauss-Legendre nodes per side: < 1 mN from the 24-node truth at 10x the speed
 
     def __init__(self, soil: Any = None, wheel_radius: float | None = None,
-                 wheel_width: float | None = None, **sample_kw: Any) -> None:
+                 wheel_width: float | None = None, known: Mapping[str, float] | None = None,
+                 **sample_kw: Any) -> None:
         self.soil_option = soil
         self.wheel_radius = wheel_radius
         self.wheel_width = wheel_width
+        self.known = dict(known or {})
         self.sample_kw = sample_kw
-        self.context = {}
-        self.params = ()
 
     def dataset(self, logs: Sequence[Log]) -> Dataset:
+        from ..terramechanics.estimate import estimate_wong_reece, known_parameters
+        from ..terramechanics.model import PARAMS, REPORT_UNITS, WongReeceModel, si_bounds
         frame, wheel, notes = testbed_frame(logs, self.wheel_radius, self.wheel_width, **self.sample_kw)
-        ref = _reference_soil(logs, self.soil_option)
-        self.context = {"wheel": wheel, "n": float(ref.n), "gamma": float(ref.gamma),
-                        "reference_soil": ref.name, "nodes": self.nodes}
-        K0 = ref.k_c / wheel.width + ref.k_phi
-        self.params = (
-            Param("c", min(max(ref.c, 200.0), 2e4), 0.0, 1e5, "Pa", 1e3),
-            Param("phi", min(max(ref.phi, 0.2), 0.8), 0.02, 1.0, "rad", 0.1),
-            Param("k", min(max(ref.k, 0.005), 0.1), 1e-3, 0.3, "m", 0.01),
-            Param("K", K0, K0 / 20.0, K0 * 20.0, "N/m^(n+2)", K0),
-            Param("c1", 0.35, 0.05, 0.7, "-", 0.1),
-            Param("c2", 0.2, 0.0, 0.7, "-", 0.1),
-        )
+        fixed = known_parameters(self.known, wheel) if self.known else {}
         has_dp = "DP" in frame.columns
-        outputs = ("W", "T", "DP") if has_dp else ("W", "T")
+        col = lambda c: frame[c].to_numpy(float)  # noqa: E731
+        ref = estimate_wong_reece(col("W"), col("T"), col("theta1"), col("slip"), wheel,
+                                  col("DP") if has_dp else None, groups=frame["run"].to_numpy(),
+                                  fixed=fixed or None, nodes=self.nodes)
+        frame = frame.assign(balance_slope=ref.balance_slope)
+        outputs = ("z", "T", "DP") if has_dp else ("z", "T")
         primary = "DP" if has_dp else "T"
+        params = []
+        for name in PARAMS:
+            if name in fixed:
+                continue
+            lo, hi = si_bounds(name)
+            v = float(np.clip(ref.params[name], lo, hi))
+            scale = abs(v) if name == "K" else max(SOIL_SCALES[name], 0.5 * abs(v) if name == "k" else 0.0)
+            params.append(Param(name, v, lo, hi, REPORT_UNITS[name][0] if name == "K" else _SI_UNITS[name], scale))
         if not has_dp:
-            notes.append("no drawbar_pull channel: fitted to W and T, primary output T "
+            notes.append("no drawbar_pull channel: fitted to z and T, primary output T "
                          "(c1, c2 are then poorly identified)")
-        self.outputs, self.primary = outputs, primary
-        return make_dataset(frame, outputs, primary, notes=notes)
-
-    def forces(self, theta: dict[str, float], data: pd.DataFrame, theta1: Any = None,
-               **kw: Any) -> dict[str, np.ndarray]:
-        out = soil_forces(self.context, theta, data, theta1, **kw)
-        return {k: v for k, v in out.items() if k in self.outputs}
+        if fixed:
+            notes.append("held fixed as known: " + ", ".join(f"{k} = {v:g}" for k, v in sorted(self.known.items())))
+        notes.extend(f"baseline (as fit --model soil): {w}" for w in ref.warnings)
+        ref_soil = _reference_soil(self.soil_option) if self.soil_option is not None else None
+        context = {"wheel": wheel, "model": WongReeceModel(wheel, nodes=self.nodes), "fixed": fixed,
+                   "gamma": float(ref_soil.gamma) if ref_soil is not None else GAMMA_DEFAULT,
+                   "nodes": self.nodes}
+        problem = Problem(params=tuple(params), context=context, outputs=outputs, primary=primary,
+                          weights={o: 1.0 / ref.noise_scale[o] for o in outputs},
+                          initial={p.name: p.initial for p in params})
+        return make_dataset(frame, outputs, primary, notes=notes, problem=problem)
 
     def predict(self, theta: dict[str, float], data: pd.DataFrame) -> dict[str, np.ndarray]:
-        return self.forces(theta, data)
+        out = soil_forces(self.context, theta, data)
+        return {k: out[k] for k in self.outputs}
+
+
+_SI_UNITS = {"c": "Pa", "phi": "rad", "k": "m", "n": "-", "c1": "-", "c2": "-"}
 
 
 DRAWBAR_CAVEAT = ("drawbar form: calibrated K1..K3 absorb much of what is missing (bulldozing "
@@ -241,16 +213,16 @@ class DrawbarAdapter(ModelAdapter):
         self.wheel_radius = wheel_radius
         self.wheel_width = wheel_width
         self.sample_kw = sample_kw
-        self.context = {}
 
     def dataset(self, logs: Sequence[Log]) -> Dataset:
         frame, wheel, notes = testbed_frame(logs, self.wheel_radius, self.wheel_width, **self.sample_kw)
         if "DP" not in frame.columns:
             raise NotEnoughDataError("drawbar model diagnosis needs a logged drawbar_pull channel")
-        ref = _reference_soil(logs, self.soil_option)
-        self.context = {"wheel": wheel, "reference_soil": ref}
+        ref = _reference_soil(self.soil_option)
         notes.append(DRAWBAR_CAVEAT)
-        return make_dataset(frame, self.outputs, self.primary, notes=notes)
+        problem = Problem(params=self.params, context={"wheel": wheel, "reference_soil": ref},
+                          outputs=self.outputs, primary=self.primary)
+        return make_dataset(frame, self.outputs, self.primary, notes=notes, problem=problem)
 
     def predict(self, theta: dict[str, float], data: pd.DataFrame) -> dict[str, np.ndarray]:
         r = self.context["wheel"].radius
@@ -281,8 +253,6 @@ class McrAdapter(ModelAdapter):
 
     def __init__(self, **sample_kw: Any) -> None:
         self.sample_kw = sample_kw
-        self.context = {}
-        self.params = ()
 
     def dataset(self, logs: Sequence[Log]) -> Dataset:
         from ..mcr import mcr_samples
@@ -316,12 +286,13 @@ class McrAdapter(ModelAdapter):
         imax = float(np.percentile(cur, 95))
         imin = float(np.percentile(cur, 2))
         big = 20 * max(abs(imax), 1.0)
-        self.params = (
+        params = (
             Param("i_max", max(imax - imin, 0.1), 0.0, big, "A", max(abs(imax - imin), 0.1)),
             Param("k", max(0.3 * wmax, 1e-3), 1e-4, 20 * max(wmax, 1e-2), "rad/s", max(0.3 * wmax, 1e-2)),
             Param("i0", imin, -big, big, "A", max(abs(imax), 0.1)),
         )
-        return make_dataset(frame, self.outputs, self.primary, notes=notes)
+        problem = Problem(params=params, context={}, outputs=self.outputs, primary=self.primary)
+        return make_dataset(frame, self.outputs, self.primary, notes=notes, problem=problem)
 
     def predict(self, theta: dict[str, float], data: pd.DataFrame) -> dict[str, np.ndarray]:
         from ..mcr.models import mcr_exponential
@@ -337,5 +308,7 @@ def get_adapter(model: str, **kw: Any) -> ModelAdapter:
         raise UsageError(f"--model must be one of {', '.join(ADAPTERS)}, not {model!r}")
     cls = ADAPTERS[model]
     if model == "mcr":
-        kw = {k: v for k, v in kw.items() if k not in ("soil", "wheel_radius", "wheel_width")}
+        kw = {k: v for k, v in kw.items() if k not in ("soil", "wheel_radius", "wheel_width", "known")}
+    elif model == "drawbar":
+        kw = {k: v for k, v in kw.items() if k != "known"}
     return cls(**kw)

@@ -158,6 +158,7 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
     adapter = adapter or get_adapter(model, **adapter_kw)
     registry = registry or make_registry(model, effects_files)
     ds = dataset or adapter.dataset(list(logs))
+    adapter = adapter.bound(ds)
     effects = registry.for_model(model)
     forced: list[Effect] = []
     for name in with_:

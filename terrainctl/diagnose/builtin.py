@@ -23,7 +23,7 @@ def _col(data: pd.DataFrame, name: str) -> np.ndarray:
 
 def _soil_forces(base: Base, data: pd.DataFrame, **kw) -> dict[str, np.ndarray]:
     from .adapters import soil_forces
-    out = soil_forces(base.context, base.params, data, kw.pop("theta1", None), **kw)
+    out = soil_forces(base.context, base.params, data, **kw)
     return {k: v for k, v in out.items() if k in base}
 
 
@@ -43,14 +43,12 @@ def _with_plain_delta(base: Base, data: pd.DataFrame, **kw) -> dict[str, np.ndar
 
 
 def _soil_slip_sinkage(p: dict, data: pd.DataFrame, base: Base):
-    # The logged sinkage includes slip-sinkage the W balance never saw: the stresses act over
-    # the static sinkage z0 = z (1 - b i)/(1 + S i). b = 0 inverts the linear law
+    # The W balance gives the static sinkage z0 the stresses act over; the wheel digs in
+    # further with slip: logged z = z0 (1 + S i)/(1 - b i). b = 0 is the linear law
     # (terramechanics.effects.slip_sinkage_linear), S = 1, b = 0.5 Lyasko's.
-    r = base.context["wheel"].radius
     i = _col(data, "slip")
-    z0 = _col(data, "z") * (1.0 - p["b"] * i) / (1.0 + p["S"] * i)
-    th1 = np.arccos(np.clip(1.0 - z0 / r, -1.0, 1.0))
-    return _with_plain_delta(base, data, theta1=th1)
+    factor = (1.0 + p["S"] * i) / (1.0 - p["b"] * i)
+    return {"z": base["z"] * (factor - 1.0)}
 
 
 def _soil_grouser(p: dict, data: pd.DataFrame, base: Base):
@@ -98,19 +96,19 @@ def soil_effects() -> list[Effect]:
                scales={"scale": 0.1}),
         Effect("slip-sinkage", common,
                "the wheel digs in with slip: logged z exceeds the static sinkage the stresses act on",
-               "z = z0 (1 + S i)/(1 - b i) (S = 1, b = 0.5: Lyasko); W, T, DP from Wong-Reece at z0",
+               "z = z0 (1 + S i)/(1 - b i) (S = 1, b = 0.5: Lyasko); z0, T, DP from the W balance",
                {"S": (0.0, -0.5, 5.0, "-"), "b": (0.0, 0.0, 0.9, "-")}, _soil_slip_sinkage, "add",
-               ("z", "slip"), ("W", "T", "DP"), scales={"S": 0.5, "b": 0.2}),
+               ("slip",), ("z",), scales={"S": 0.5, "b": 0.2}),
         Effect("grouser", common,
                "grousers shear the soil at their tips: effective shear radius r_s = r + 0.5 h",
                "j = r_s (theta1 - th) - r (1 - i)(sin theta1 - sin th); T = r_s^2 b int tau",
                {"height": (0.0, 0.0, 0.05, "m")}, _soil_grouser, "add", ("theta1", "slip"),
-               ("W", "T", "DP"), scales={"height": 0.005}),
+               ("z", "T", "DP"), scales={"height": 0.005}),
         Effect("rate-shear", common,
                "shear strength rises with slip velocity v_s = r w i",
                "tau = (c + sigma tan phi)(1 - exp(-j/k)) (1 + beta ln(v_s/0.01 m/s))",
                {"beta": (0.0, -0.3, 0.3, "-")}, _soil_rate_shear, "add", ("slip_velocity",),
-               ("W", "T", "DP"), scales={"beta": 0.03}),
+               ("z", "T", "DP"), scales={"beta": 0.03}),
         Effect("temperature-torque", common,
                "torque derived from motor current drifts with motor temperature (K_t falls when hot)",
                "T_logged = T_WR / (1 + alpha (Theta - 25 degC))",

@@ -98,9 +98,15 @@ class State:
 
 def output_weights(adapter: ModelAdapter, ds: Dataset, effects: Sequence[Effect] = (),
                    x0: dict[str, float] | None = None) -> tuple[dict[str, float], FitResult]:
-    """Weights 1/RMS per output from a first fit, so each output counts by its own noise."""
+    """Weights 1/RMS per output from a first fit, so each output counts by its own noise; an
+    adapter with its own estimator (soil: fit --model soil) gives that estimator's weights."""
+    adapter = adapter.bound(ds)
     comp = Composite(adapter, effects)
     allrows = np.arange(ds.n)
+    if ds.problem is not None and ds.problem.weights is not None:
+        w = {o: float(ds.problem.weights[o]) for o in ds.outputs}
+        start = comp.start(x0 if x0 is not None else adapter.initial(ds))
+        return w, fit(comp, ds, allrows, w, start)
     w = {}
     for o in ds.outputs:
         y = ds.y(o)
@@ -115,6 +121,7 @@ def output_weights(adapter: ModelAdapter, ds: Dataset, effects: Sequence[Effect]
 def build_state(adapter: ModelAdapter, ds: Dataset, effects: Sequence[Effect],
                 weights: dict[str, float], x0: np.ndarray | None = None,
                 exact_cv: bool = False, max_nfev: int = 200) -> State:
+    adapter = adapter.bound(ds)
     comp = Composite(adapter, effects)
     allrows = np.arange(ds.n)
     if x0 is None:
@@ -232,24 +239,43 @@ def null_start(state: State, comp1: Composite) -> np.ndarray:
     return np.concatenate([state.fit.x, comp1.x0[state.comp.x0.size:]])
 
 
-def gauss_newton_start(state: State, comp1: Composite, G: np.ndarray) -> np.ndarray:
+def gauss_newton_start(state: State, comp1: Composite, G: np.ndarray,
+                       ds: Dataset | None = None) -> np.ndarray:
     """Start for the fit of state's model plus new effects: one bounded Gauss-Newton step on
     [J, G] (G: the new columns at their null) from state's optimum, the score test's own
     linearisation. The null puts a scale-like term on its bound, where the first steps of the
     bounded fit are confined by the bound scaling; this start is inside, in the joint direction
-    of base parameters and term, and an unbounded step clipped to the bounds would not be."""
+    of base parameters and term, and an unbounded step clipped to the bounds would not be.
+
+    With ``ds`` the step is damped: the best of the full step, 1/2, 1/4, 1/10 and the null by
+    the weighted residual. A parameter the model holds nonlinearly (the soil modulus K, the
+    exponent n) can be thrown onto a bound by the full linear step, where the fit then stays
+    in a far worse minimum (measured: K 2.9e6 -> 1e4, RSS 1e9 against 1.7e3 from the null)."""
     x_null = null_start(state, comp1)
     A = np.hstack([state.fit.jac, G]) * comp1.scale[None, :]
     lb = np.minimum((comp1.lower - x_null) / comp1.scale, 0.0)
     ub = np.maximum((comp1.upper - x_null) / comp1.scale, 0.0)
     Q, R = np.linalg.qr(A)
     sol = lsq_linear(R, Q.T @ state.resid, bounds=(lb, ub), method="bvls", max_iter=200)
-    return np.clip(x_null + sol.x * comp1.scale, comp1.lower, comp1.upper)
+    full = np.clip(x_null + sol.x * comp1.scale, comp1.lower, comp1.upper)
+    if ds is None:
+        return full
+    allrows = np.arange(ds.n)
+    y = stack_targets(ds, allrows, state.weights)
+    best, best_rss = full, float("inf")
+    for a in (1.0, 0.5, 0.25, 0.1, 0.0):
+        x = np.clip(x_null + a * (full - x_null), comp1.lower, comp1.upper)
+        r = y - comp1.stacked(x, ds.frame, state.weights)
+        rss = float(r @ r) if np.all(np.isfinite(r)) else float("inf")
+        if rss < best_rss:
+            best, best_rss = x, rss
+    return best
 
 
 def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequence[Effect],
            exact_cv: bool = False) -> Screen:
     """Score test on [J, g] (HAC/cluster) + Holm, held-out gain by fold, delta BIC."""
+    adapter = adapter.bound(ds)
     n_out = len(ds.outputs)
     allrows = np.arange(ds.n)
     out: list[Candidate] = []
@@ -277,7 +303,7 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
             out.append(Candidate(eff.name, float("nan"), float("nan"), float("nan"), float("nan"), 0,
                                  K, False, {}, "not-testable", float("nan"), reason=reason))
             continue
-        x_start = gauss_newton_start(state, comp1, G)
+        x_start = gauss_newton_start(state, comp1, G, ds)
         s1 = build_state(adapter, ds, comp1.effects, state.weights, x_start, exact_cv=exact_cv,
                          max_nfev=CANDIDATE_NFEV)
         states[eff.name] = s1
@@ -397,6 +423,7 @@ def forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequenc
 
 def _forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequence[Effect],
                     forced: Sequence[Effect], max_steps: int, exact_cv: bool) -> Selection:
+    adapter = adapter.bound(ds)
     weights, first = output_weights(adapter, ds)
     base = build_state(adapter, ds, [], weights, first.x, exact_cv=exact_cv)
     current = base
@@ -406,7 +433,7 @@ def _forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequen
         G = jacobian_fd(comp, null_start(base, comp), ds, np.arange(ds.n), weights,
                         list(range(base.comp.x0.size, comp.x0.size)))
         forced_state = build_state(adapter, ds, list(forced), weights,
-                                   gauss_newton_start(base, comp, G), exact_cv=exact_cv)
+                                   gauss_newton_start(base, comp, G, ds), exact_cv=exact_cv)
         current = forced_state
     taken = {e.name for e in forced}
     steps: list[Screen] = []

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import abc
+import copy
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -31,6 +32,20 @@ class Param:
         return max(abs(self.initial), 0.1 * w if math.isfinite(w) else 1.0, 1e-12)
 
 
+@dataclass(frozen=True)
+class Problem:
+    """What a model adapter derives from the data it is given, frozen: the free parameters, the
+    fixed constants (``context``), the outputs and, when the adapter has its own estimator, the
+    output weights and the start. ``ModelAdapter.bound`` gives an adapter working on it."""
+
+    params: tuple[Param, ...]
+    context: Mapping[str, Any]
+    outputs: tuple[str, ...]
+    primary: str
+    weights: Mapping[str, float] | None = None
+    initial: Mapping[str, float] | None = None
+
+
 @dataclass
 class Dataset:
     """Samples of one model, rows ordered by time within runs.
@@ -48,6 +63,7 @@ class Dataset:
     fold_kind: str                 # "leave-one-run-out" | "blocks"
     fold_labels: list[str]
     notes: list[str] = field(default_factory=list)
+    problem: Problem | None = None
 
     @property
     def n(self) -> int:
@@ -63,7 +79,7 @@ class Dataset:
 
 def make_dataset(frame: pd.DataFrame, outputs: Sequence[str], primary: str,
                  min_folds: int = 4, n_blocks: int = 5, gap_s: float | None = None,
-                 notes: list[str] | None = None) -> Dataset:
+                 notes: list[str] | None = None, problem: Problem | None = None) -> Dataset:
     """Build folds: leave-one-run-out with >= min_folds runs, else contiguous time blocks.
 
     Blocks drop ``gap_s`` seconds on each side of the test block from training (default: 5 % of
@@ -109,7 +125,7 @@ def make_dataset(frame: pd.DataFrame, outputs: Sequence[str], primary: str,
         kind = "blocks"
         notes.append(f"only {order.size} run(s): held-out figures use {len(folds)} time blocks "
                      "with gaps, not whole runs")
-    return Dataset(frame, tuple(outputs), primary, codes, folds, kind, fold_labels, notes)
+    return Dataset(frame, tuple(outputs), primary, codes, folds, kind, fold_labels, notes, problem)
 
 
 class ModelAdapter(abc.ABC):
@@ -135,8 +151,22 @@ class ModelAdapter(abc.ABC):
         """The model's sample table from loaded runs."""
 
     def initial(self, ds: Dataset) -> dict[str, float]:
-        """Starting values (subclasses may derive them from the data)."""
+        """Starting values (the problem's, e.g. its estimator's solution, else the table's)."""
+        if ds.problem is not None and ds.problem.initial is not None:
+            return dict(ds.problem.initial)
         return {p.name: p.initial for p in self.params}
+
+    def bound(self, ds: Dataset) -> "ModelAdapter":
+        """This adapter working on ds's problem: a copy with its parameters, context and outputs
+        (``dataset()`` itself changes nothing on the adapter)."""
+        prob = ds.problem
+        if prob is None or getattr(self, "_problem", None) is prob:
+            return self
+        new = copy.copy(self)
+        new._problem = prob
+        new.params, new.context = prob.params, dict(prob.context)
+        new.outputs, new.primary = tuple(prob.outputs), prob.primary
+        return new
 
 
 class Composite:

@@ -16,7 +16,7 @@ from .stats import Bin, CrossCorr, binned_residuals, cross_correlation, run_slic
 RESIDUAL_R2 = 0.15        # black-box r2_cv above this: structure remains
 IMPORTANCE_SHARE = 0.15   # a variable is named when it carries this share of the explained part
 
-EXCLUDE_ALWAYS = ("t", "run", "side", "segment", "direction")
+EXCLUDE_ALWAYS = ("balance_slope", "t", "run", "side", "segment", "direction")
 # Slow physical channels that also sense the output: a battery sags with the very current being
 # modelled (internal resistance), a winding heats with it. Their fast part is the output's own
 # noise, so the black box sees them smoothed over +-1 s; their slow physics survives.

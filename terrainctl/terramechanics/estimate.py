@@ -31,19 +31,12 @@ from ..errors import NotEnoughDataError, UsageError
 from ..threads import single_thread
 from .linearized import estimate_linearized
 from .soils import Wheel
+from .model import FIT_BOUNDS, PARAMS, WongReeceModel
+from .model import from_fit as _from_fit
+from .model import to_fit as _to_fit
 from .wong_reece import wheel_forces
 
-# name, unit in the report, lower, upper (in fit coordinates)
-PARAMS = ("c", "phi", "k", "n", "K", "c1", "c2")
-FIT_BOUNDS = {
-    "c": (0.0, 200.0),                           # kPa
-    "phi": (1.0, 60.0),                          # deg
-    "k": (np.log(5e-4), np.log(0.2)),            # ln m
-    "n": (0.05, 2.0),
-    "K": (np.log(1e4), np.log(1e9)),             # ln N/m^(n+2)
-    "c1": (0.05, 0.7),
-    "c2": (-0.3, 0.6),
-}
+# The parameter table, bounds and transforms are the one model's (terramechanics.model).
 Z95 = 1.959963984540054
 STAGE_A_SAMPLES = 600
 
@@ -78,6 +71,9 @@ class WongReeceEstimate:
     success: bool = True
     nfev: int = 0
     start: dict[str, float] = field(default_factory=dict)
+    # d ln W / d ln theta1 per sample at the stage-A solution: the chord of the load balance,
+    # part of the objective's definition (diagnose --model soil fits the same objective).
+    balance_slope: Optional[np.ndarray] = field(default=None, repr=False, compare=False)
 
     @property
     def c(self) -> float:
@@ -109,26 +105,6 @@ class WongReeceEstimate:
             "warnings": list(self.warnings), "success": self.success, "nfev": self.nfev,
             "start": self.start,
         }
-
-
-def _to_fit(name: str, v: float) -> float:
-    if name == "c":
-        return v / 1e3
-    if name == "phi":
-        return float(np.degrees(v))
-    if name in ("k", "K"):
-        return float(np.log(v))
-    return float(v)
-
-
-def _from_fit(name: str, u: Any) -> Any:
-    if name == "c":
-        return u * 1e3
-    if name == "phi":
-        return np.radians(u)
-    if name in ("k", "K"):
-        return np.exp(u)
-    return u
 
 
 def known_parameters(known: Mapping[str, float], wheel: Wheel) -> dict[str, float]:
@@ -265,24 +241,12 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
     # steps in ln theta1 from the measured value, with each sample's slope d lnW / d ln theta1
     # taken once at the stage-A solution.
     z_meas = wheel.radius * (1.0 - np.cos(th1))
-    u_meas = np.log(th1)
-    d_a = params_of(sol.x)
-    h = 0.01
-    w_lo, _, _ = wheel_forces(th1, i, _soil(d_a), wheel, d_a["c1"], d_a["c2"], nodes=nodes)
-    w_hi, _, _ = wheel_forces(th1 * np.exp(h), i, _soil(d_a), wheel, d_a["c1"], d_a["c2"], nodes=nodes)
-    slope = np.clip((np.log(np.maximum(w_hi, 1e-300)) - np.log(np.maximum(w_lo, 1e-300))) / h, 0.3, 10.0)
-    ln_w = np.log(W)
+    model = WongReeceModel(wheel, nodes=nodes)
+    slope = model.balance_slope(params_of(sol.x), th1, i)
 
     def predict_balanced(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        d = params_of(x)
-        soil = _soil(d)
-        u = u_meas
-        for _ in range(2):
-            w_u, _, _ = wheel_forces(np.exp(u), i, soil, wheel, d["c1"], d["c2"], nodes=nodes)
-            u = u - np.clip((np.log(np.maximum(w_u, 1e-300)) - ln_w) / slope, -0.7, 0.7)
-        th = np.exp(u)
-        w_b, t_b, dp_b = wheel_forces(th, i, soil, wheel, d["c1"], d["c2"], nodes=nodes)
-        return wheel.radius * (1.0 - np.cos(th)), t_b, dp_b, w_b
+        b = model.balanced(params_of(x), th1, i, W, slope)
+        return b.z, b.T, b.DP, b.W
 
     outputs = ("z", "T", "DP") if use_dp else ("z", "T")
     meas = {"z": z_meas, "T": T, "DP": DP}
@@ -371,7 +335,7 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
                              n_samples=n_s, condition_number=cond, ar1_rho=rho,
                              variance_inflation=inflation, warnings=warnings,
                              success=bool(sol.success), nfev=nfev,
-                             start={p: float(base[p]) for p in PARAMS})
+                             start={p: float(base[p]) for p in PARAMS}, balance_slope=slope)
 
 
 def _report(name: str, v: float) -> str:

@@ -43,7 +43,8 @@ def soil_6_nodes():
     ad.nodes = 6
     ds = ad.dataset([log])
     sel = forward_select(ad, ds, [], max_steps=0)
-    return ad, ds, sel
+    # dataset() leaves the adapter as it was; the adapter on the data's problem is bound(ds).
+    return ad.bound(ds), ds, sel
 
 
 def simulate_log():

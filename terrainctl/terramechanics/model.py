@@ -1,0 +1,166 @@
+"""The one Wong–Reece wheel model both `fit --model soil --method wong-reece` and
+`diagnose --model soil` use: parameter table, bounds, transforms, and a load-balanced predict.
+
+Parameters (SI): c [Pa], phi [rad], k [m] (shear modulus), n [-], K = k_c/b + k_phi
+[N/m^(n+2)] (one wheel width cannot separate k_c and k_phi), c1, c2 [-] (theta_m =
+(c1 + c2 i) theta1). The fit works in coordinates (``to_fit``/``from_fit``): c in kPa, phi in
+deg, ln k, n, ln K, c1, c2, bounded by ``FIT_BOUNDS``.
+
+Prediction is load-balanced: W is the accurate input, so theta1 follows from the W balance
+(two chord-Newton steps in ln theta1 from the measured value, with each sample's slope
+d ln W / d ln theta1 taken once at a reference solution) and the sinkage z becomes an output
+next to T and DP. Sinkage noise then no longer enters the T and DP predictions (at low sinkage
+it is the largest error source).
+
+``WongReeceModel`` owns a small cache of contact sums (wong_reece.ContactSums) keyed by their
+exact inputs: the first Newton step starts at the measured theta1 and depends only on n, k,
+c1, c2 and the shear radius, so columns of c, phi and K (and effects that only scale shear)
+reuse its quadrature. The cache lives on the model object, never at module level.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from .soils import Wheel
+from .wong_reece import ContactSums, contact_sums, forces_from_sums
+
+PARAMS = ("c", "phi", "k", "n", "K", "c1", "c2")
+# lower, upper in fit coordinates (see to_fit)
+FIT_BOUNDS = {
+    "c": (0.0, 200.0),                           # kPa
+    "phi": (1.0, 60.0),                          # deg
+    "k": (float(np.log(5e-4)), float(np.log(0.2))),   # ln m
+    "n": (0.05, 2.0),
+    "K": (float(np.log(1e4)), float(np.log(1e9))),    # ln N/m^(n+2)
+    "c1": (0.05, 0.7),
+    "c2": (-0.3, 0.6),
+}
+# The unit each parameter is reported in (fit's and diagnose's tables) and the factor from SI.
+REPORT_UNITS: dict[str, tuple[str, float]] = {
+    "c": ("kPa", 1e-3), "phi": ("deg", 180.0 / np.pi), "k": ("mm", 1e3), "n": ("-", 1.0),
+    "K": ("N/m^(n+2)", 1.0), "c1": ("-", 1.0), "c2": ("-", 1.0),
+}
+NEWTON_STEPS = 2
+NEWTON_CLIP = 0.7      # ln theta1 per step
+
+
+def to_fit(name: str, v: float) -> float:
+    if name == "c":
+        return v / 1e3
+    if name == "phi":
+        return float(np.degrees(v))
+    if name in ("k", "K"):
+        return float(np.log(v))
+    return float(v)
+
+
+def from_fit(name: str, u: Any) -> Any:
+    if name == "c":
+        return u * 1e3
+    if name == "phi":
+        return np.radians(u)
+    if name in ("k", "K"):
+        return np.exp(u)
+    return u
+
+
+def si_bounds(name: str) -> tuple[float, float]:
+    """FIT_BOUNDS of ``name`` in SI."""
+    lo, hi = FIT_BOUNDS[name]
+    return float(from_fit(name, lo)), float(from_fit(name, hi))
+
+
+def report_value(name: str, v: float) -> float:
+    """SI -> the unit of REPORT_UNITS."""
+    return float(v) * REPORT_UNITS[name][1] if name in REPORT_UNITS else float(v)
+
+
+@dataclass(frozen=True)
+class Balanced:
+    """Load-balanced prediction: theta1 from the W balance, z, T, DP there, W the balanced load."""
+
+    theta1: np.ndarray
+    z: np.ndarray
+    T: np.ndarray
+    DP: np.ndarray
+    W: np.ndarray
+
+    def outputs(self) -> dict[str, np.ndarray]:
+        return {"z": self.z, "T": self.T, "DP": self.DP, "W": self.W}
+
+
+class WongReeceModel:
+    """Wong–Reece wheel on one wheel, with its own contact-sum cache (see module doc)."""
+
+    def __init__(self, wheel: Wheel, nodes: int = 8, max_entries: int = 6,
+                 budget_bytes: float = 64e6) -> None:
+        self.wheel = wheel
+        self.nodes = int(nodes)
+        self.max_entries = int(max_entries)
+        self.budget = float(budget_bytes)
+        self._entries: list[tuple[tuple, tuple[np.ndarray, ...], ContactSums]] = []
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"model": "Wong-Reece, load-balanced", "wheel": self.wheel.to_dict(),
+                "nodes": self.nodes}
+
+    # -- quadrature --------------------------------------------------------------------
+    def _sums(self, theta1: np.ndarray, slip: np.ndarray, p: Mapping[str, float],
+              shear_radius: Any, cache: bool) -> ContactSums:
+        rs = None if shear_radius is None else np.asarray(shear_radius, dtype=np.float64)
+        if not cache:
+            return contact_sums(theta1, slip, self.wheel, p["c1"], p["c2"], p["n"], p["k"],
+                                shear_radius=rs, nodes=self.nodes)
+        arrays = (theta1, slip) + ((rs,) if rs is not None and rs.ndim else ())
+        key = (float(p["c1"]), float(p["c2"]), float(p["n"]), float(p["k"]),
+               None if rs is None or rs.ndim else float(rs), len(arrays))
+        for pos, (k0, a0, sums) in enumerate(self._entries):
+            if k0 == key and all(a.shape == b.shape and np.array_equal(a, b) for a, b in zip(a0, arrays)):
+                self._entries.insert(0, self._entries.pop(pos))
+                return sums
+        sums = contact_sums(theta1, slip, self.wheel, p["c1"], p["c2"], p["n"], p["k"],
+                            shear_radius=rs, nodes=self.nodes)
+        # ~12 float arrays per entry: keep within the memory budget on large datasets.
+        keep = int(max(1, min(self.max_entries, self.budget // (96 * max(theta1.size, 1)))))
+        self._entries = [(key, tuple(a.copy() for a in arrays), sums)] + self._entries[:keep - 1]
+        return sums
+
+    def forces(self, p: Mapping[str, float], theta1: Any, slip: Any, *, shear_scale: Any = 1.0,
+               shear_radius: Any = None, cache: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(W, T, DP) at entry angle theta1 for parameters p (SI)."""
+        th = np.asarray(theta1, dtype=np.float64)
+        i = np.asarray(slip, dtype=np.float64)
+        sums = self._sums(th, i, p, shear_radius, cache)
+        return forces_from_sums(sums, 0.0, p["K"], p["c"], p["phi"], shear_scale)
+
+    # -- load balance ------------------------------------------------------------------
+    def balance_slope(self, p: Mapping[str, float], theta1: Any, slip: Any,
+                      h: float = 0.01) -> np.ndarray:
+        """d ln W / d ln theta1 per sample at parameters p (the chord of the Newton steps)."""
+        th = np.asarray(theta1, dtype=np.float64)
+        w_lo, _, _ = self.forces(p, th, slip)
+        w_hi, _, _ = self.forces(p, th * np.exp(h), slip)
+        return np.clip((np.log(np.maximum(w_hi, 1e-300)) - np.log(np.maximum(w_lo, 1e-300))) / h,
+                       0.3, 10.0)
+
+    def balanced(self, p: Mapping[str, float], theta1_meas: Any, slip: Any, W: Any,
+                 slope: Any, *, shear_scale: Any = 1.0, shear_radius: Any = None) -> Balanced:
+        """theta1 from the W balance (NEWTON_STEPS chord steps from the measured theta1), then
+        z, T, DP there."""
+        i = np.asarray(slip, dtype=np.float64)
+        th_m = np.asarray(theta1_meas, dtype=np.float64)
+        ln_w = np.log(np.asarray(W, dtype=np.float64))
+        sl = np.asarray(slope, dtype=np.float64)
+        u = np.log(th_m)
+        for step in range(NEWTON_STEPS):
+            th = th_m if step == 0 else np.exp(u)
+            w_u, _, _ = self.forces(p, th, i, shear_scale=shear_scale, shear_radius=shear_radius,
+                                    cache=step == 0)
+            u = u - np.clip((np.log(np.maximum(w_u, 1e-300)) - ln_w) / sl, -NEWTON_CLIP, NEWTON_CLIP)
+        th = np.exp(u)
+        w_b, t_b, dp_b = self.forces(p, th, i, shear_scale=shear_scale, shear_radius=shear_radius)
+        return Balanced(th, self.wheel.radius * (1.0 - np.cos(th)), t_b, dp_b, w_b)
