@@ -118,6 +118,8 @@ def diagnose_cmd(
             emit_json(rep)
         else:
             typer.echo(rep.text())
+        if not rep.passed:
+            raise typer.Exit(1)   # a rate missed its target (docs/diagnose.md, --selftest)
         return
     if not logs:
         raise UsageError("give at least one log (or --selftest)")

@@ -61,7 +61,12 @@ def testbed_frame(logs: Sequence[Log], wheel_radius: float | None = None,
     parts, notes, wheel = [], [], None
     extra = [c for c in ("battery_voltage",)]
     for k, log in enumerate(logs):
-        s = testbed_samples(log, wheel_radius, wheel_width, min_samples=1, **kw)
+        try:
+            s = testbed_samples(log, wheel_radius, wheel_width, min_samples=1, **kw)
+        except NotEnoughDataError as exc:
+            # A run that cannot serve (no valid loaded samples) is left out; the rest are diagnosed.
+            notes.append(f"left out {log.label}: {str(exc).removeprefix(log.label + ': ')}")
+            continue
         if wheel is None:
             wheel = s.wheel
         elif not (np.isclose(wheel.radius, s.wheel.radius) and np.isclose(wheel.width, s.wheel.width)):
@@ -81,6 +86,8 @@ def testbed_frame(logs: Sequence[Log], wheel_radius: float | None = None,
         if s.n_dropped:
             notes.append(f"{log.label}: {s.n_dropped} of {s.n_total} samples dropped {s.dropped}")
         parts.append(pd.DataFrame(d))
+    if not parts:
+        raise NotEnoughDataError("no log has valid testbed samples: " + "; ".join(notes))
     frame = pd.concat(parts, ignore_index=True)
     cols = set.intersection(*(set(p.columns) for p in parts))
     frame = frame[[c for c in frame.columns if c in cols]]
@@ -241,6 +248,9 @@ MCR_COLUMNS = {
 }
 
 
+MCR_SPEED_FLOOR = 0.02   # m/s, the speed effect's floor (turning in place)
+
+
 class McrAdapter(ModelAdapter):
     """MCR exponential I = i0 + I_max (1 - exp(-|w|/K_w)) on increasing-rate samples."""
 
@@ -258,7 +268,12 @@ class McrAdapter(ModelAdapter):
         from ..mcr import mcr_samples
         parts, notes = [], []
         for k, log in enumerate(logs):
-            df = pd.DataFrame(mcr_samples(log, **self.sample_kw)).copy()
+            try:
+                df = pd.DataFrame(mcr_samples(log, **self.sample_kw)).copy()
+            except NotEnoughDataError as exc:
+                # A run that cannot serve (no turning) is left out; the rest are diagnosed.
+                notes.append(f"left out {log.label}: {str(exc).removeprefix(log.label + ': ')}")
+                continue
             label = log.label if len(logs) == 1 or log.label not in {g.label for g in logs[:k]} \
                 else f"{log.label}#{k + 1}"
             # The two sides share the current stamps; their mean cancels the outer/inner-side
@@ -270,6 +285,9 @@ class McrAdapter(ModelAdapter):
             agg = agg.reset_index()
             agg["run"] = label
             parts.append(agg)
+        if not parts:
+            raise NotEnoughDataError("no run has enough turning for an MCR curve: "
+                                     + "; ".join(notes))
         frame = pd.concat(parts, ignore_index=True)
         frame["omega"] = np.abs(frame["omega"].to_numpy(float))
         for c in ("speed", "motor_temperature", "battery_voltage"):
@@ -291,7 +309,15 @@ class McrAdapter(ModelAdapter):
             Param("k", max(0.3 * wmax, 1e-3), 1e-4, 20 * max(wmax, 1e-2), "rad/s", max(0.3 * wmax, 1e-2)),
             Param("i0", imin, -big, big, "A", max(abs(imax), 0.1)),
         )
-        problem = Problem(params=params, context={}, outputs=self.outputs, primary=self.primary)
+        context: dict[str, Any] = {}
+        if "speed" in frame.columns:
+            # Speed effects are relative to the samples' own typical speed (geometric mean of
+            # max(|v|, 0.02 m/s), the effect's floor), so ln(v_ref/v) is centred and the exponent
+            # is identifiable next to i_max: with 0.2 m/s fixed it traded off at correlation
+            # -1.00 (BorealTC sandy loam, most samples turning in place).
+            v = np.maximum(np.abs(frame["speed"].to_numpy(float)), MCR_SPEED_FLOOR)
+            context["speed_ref"] = float(np.exp(np.mean(np.log(v))))
+        problem = Problem(params=params, context=context, outputs=self.outputs, primary=self.primary)
         return make_dataset(frame, self.outputs, self.primary, notes=notes, problem=problem)
 
     def predict(self, theta: dict[str, float], data: pd.DataFrame) -> dict[str, np.ndarray]:

@@ -168,7 +168,8 @@ def _mcr_speed(p: dict, data: pd.DataFrame, base: Base):
     # as (v_ref / v)^a; i0 (rolling) does not.
     v = np.maximum(np.abs(_col(data, "speed")), 0.02)
     shear = base.plain["current"] - base.params["i0"]
-    return shear * ((V_REF_MCR / v) ** p["a"] - 1.0)
+    v_ref = float(base.context.get("speed_ref", V_REF_MCR))
+    return shear * ((v_ref / v) ** p["a"] - 1.0)
 
 
 def mcr_effects() -> list[Effect]:
@@ -176,7 +177,8 @@ def mcr_effects() -> list[Effect]:
     return [
         Effect("speed-dependence", m,
                "turning at lower linear speed needs more torque (Ojeda et al. Fig 5)",
-               "I = i0 + I_max (v_ref/v)^a (1 - exp(-|w|/K_w)), v_ref = 0.2 m/s",
+               "I = i0 + I_max (v_ref/v)^a (1 - exp(-|w|/K_w)), v = max(|speed|, 0.02 m/s), v_ref = "
+               "the samples' geometric-mean v (so I_max is the curve at the typical speed)",
                {"a": (0.0, -1.0, 2.0, "-")}, _mcr_speed, "add", ("speed",),
                scales={"a": 0.1}),
         Effect("viscous", m, "a viscous (rate-proportional) torque on top of the saturating shear",

@@ -67,6 +67,7 @@ def metrics(y: np.ndarray, yhat: np.ndarray, y_cv: np.ndarray) -> Metrics:
 class CV:
     sse: np.ndarray                 # weighted stacked SSE per fold
     pred: dict[str, np.ndarray]     # held-out predictions per output (physical units)
+    refits: int = 0                 # folds whose one-step update was not trusted and refitted
 
 
 @dataclass
@@ -140,6 +141,13 @@ def _stack_rows(idx: np.ndarray, n: int, n_out: int) -> np.ndarray:
     return np.concatenate([idx + k * n for k in range(n_out)])
 
 
+# A one-step fold update is trusted when the training RSS falls by at least this share of what
+# its linearisation predicts (a trust-region ratio); otherwise the fold is refitted in full. On
+# BorealTC sandy loam the one step scored speed-dependence -568 % where the refit gives +55 %:
+# its exponent trades off with i_max, and the linear step overshot far outside the valley.
+TRUST_RATIO = 0.5
+
+
 def cross_validate(comp: Composite, res: FitResult, ds: Dataset, weights: dict[str, float],
                    exact: bool = False) -> CV:
     n, n_out = ds.n, len(ds.outputs)
@@ -152,22 +160,39 @@ def cross_validate(comp: Composite, res: FitResult, ds: Dataset, weights: dict[s
     ub = (comp.upper - res.x) / comp.scale
     sse = np.zeros(len(ds.folds))
     pred = {o: np.full(n, np.nan) for o in ds.outputs}
+    refits = 0
     for k, (train, test) in enumerate(ds.folds):
-        if exact:
-            xk = fit(comp, ds, train, weights, res.x).x
-        else:
+        xk = fit(comp, ds, train, weights, res.x).x if exact else None
+        if xk is None:
             rows = _stack_rows(train, n, n_out)
             # Same bounded least squares on the QR-reduced p x p system (much cheaper).
             Q, Rm = np.linalg.qr(Js[rows])
             sol = lsq_linear(Rm, Q.T @ r[rows], bounds=(np.minimum(lb, 0), np.maximum(ub, 0)),
                              method="bvls", max_iter=200)
             xk = np.clip(res.x + sol.x * comp.scale, comp.lower, comp.upper)
+            if not _step_trusted(comp, ds, train, weights, r[rows], Js[rows], sol.x, xk):
+                xk = fit(comp, ds, train, weights, res.x).x
+                refits += 1
         pk = comp.predict(xk, ds.frame.iloc[test])
         e = np.concatenate([(ds.y(o)[test] - pk[o]) * weights[o] for o in ds.outputs])
         sse[k] = float(e @ e)
         for o in ds.outputs:
             pred[o][test] = pk[o]
-    return CV(sse, pred)
+    return CV(sse, pred, refits)
+
+
+def _step_trusted(comp: Composite, ds: Dataset, train: np.ndarray, weights: dict[str, float],
+                  r0: np.ndarray, J: np.ndarray, step: np.ndarray, xk: np.ndarray) -> bool:
+    """Does the nonlinear training RSS at the one-step update fall by at least TRUST_RATIO of
+    the decrease its linearisation predicts?"""
+    rss0 = float(r0 @ r0)
+    lin = r0 - J @ step
+    predicted = rss0 - float(lin @ lin)
+    if predicted <= 1e-9 * max(rss0, 1e-300):
+        return True          # no move: nothing to distrust
+    rk = stack_targets(ds, train, weights) - comp.stacked(xk, ds.frame.iloc[train], weights)
+    actual = rss0 - float(rk @ rk) if np.all(np.isfinite(rk)) else -np.inf
+    return actual >= TRUST_RATIO * predicted
 
 
 def sandwich(jac: np.ndarray, r: np.ndarray, n_out: int, runs: np.ndarray,

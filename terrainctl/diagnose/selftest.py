@@ -90,11 +90,58 @@ MCR_PLANTS: dict[str, dict[str, Any]] = {
 }
 
 
+WHEELS = ((0.08, 0.06), (0.1, 0.1), (0.125, 0.08), (0.15, 0.15))   # (r, b) m
+
+
+def family_testbed(rng: np.random.Generator) -> dict[str, Any]:
+    """simulate_testbed arguments drawn from the family of soils, wheels, loads, slip
+    programmes and noise that tests/diagnose/independent_wheel.py draws from (issue 11):
+    n 0.3-1.6, c 0.2-10 kPa (log-uniform), phi 15-40 deg, k 5-40 mm, c1 0.3-0.5, c2 0.1-0.4,
+    the largest load 60-150 N sinking the wheel to 0.3-0.45 rad, loads down to a fifth of it,
+    slip from 0.03-0.1 to 0.5-0.7 (triangle or steps), noise 0.5-2x nominal, white in 30 %."""
+    from ..terramechanics.soils import Soil, Wheel
+    from ..terramechanics.wong_reece import wheel_forces
+    r, b = WHEELS[int(rng.integers(len(WHEELS)))]
+    n = float(rng.uniform(0.3, 1.6))
+    k_phi = float(np.exp(rng.uniform(np.log(8e3), np.log(6e4)))) / 0.01 ** n
+    soil = Soil(n=n, k_c=0.0, k_phi=k_phi, c=float(np.exp(rng.uniform(np.log(200.0), np.log(10e3)))),
+                phi=float(np.radians(rng.uniform(15.0, 40.0))), k=float(rng.uniform(0.005, 0.040)),
+                name="family")
+    c1, c2 = float(rng.uniform(0.3, 0.5)), float(rng.uniform(0.1, 0.4))
+    w_max = float(rng.uniform(60.0, 150.0))
+    w_at = float(wheel_forces(np.array([rng.uniform(0.3, 0.45)]), np.array([0.3]), soil,
+                              Wheel(r, b), c1, c2)[0][0])
+    soil = soil.with_(k_phi=k_phi * w_max / w_at)
+    return {"soil": soil, "wheel_radius": r, "wheel_width": b, "c1": c1, "c2": c2,
+            "loads": tuple(float(x) for x in np.linspace(w_max / 5.0, w_max, 8)),
+            "slip_range": (float(rng.uniform(0.03, 0.1)), float(rng.uniform(0.5, 0.7))),
+            "sweep": "steps" if rng.random() < 0.3 else "triangle",
+            "noise_scale": float(rng.uniform(0.5, 2.0)),
+            "noise_correlation_s": 0.0 if rng.random() < 0.3 else float(rng.uniform(0.2, 1.0))}
+
+
+def _bulldozing_for_dp_change(kw: dict[str, Any], seed: int, duration: float,
+                              share: float = 0.10) -> dict[str, float]:
+    """The bulldozing scale that changes the RMS drawbar pull by ``share``: the same seed
+    draws the same noise, so two simulations differ by the resistance alone."""
+    from ..simulate.testbed import simulate_testbed
+    plain, _ = simulate_testbed(seed=seed, duration=duration, **kw)
+    full, _ = simulate_testbed(seed=seed, duration=duration, effects=[("bulldozing", {"scale": 1.0})], **kw)
+    rb = plain["drawbar_pull"].v - full["drawbar_pull"].v
+    dp = plain["drawbar_pull"].v
+    return {"scale": float(share * np.sqrt(np.mean(dp ** 2)) / max(np.sqrt(np.mean(rb ** 2)), 1e-12))}
+
+
 def _soil_case(seed: int, plant: str | None, model: str) -> tuple[list[Log], dict]:
     from ..simulate.testbed import simulate_testbed
     spec = SOIL_PLANTS.get(plant, {}) if plant else {}
-    eff = [(plant, dict(spec.get("params", {})))] if plant else []
-    log, _ = simulate_testbed(seed=seed, effects=eff, duration=spec.get("duration", 15.0))
+    duration = spec.get("duration", 10.0)
+    kw = family_testbed(np.random.default_rng([seed, 11]))
+    params = dict(spec.get("params", {}))
+    if plant == "bulldozing":
+        params = _bulldozing_for_dp_change(kw, seed, duration)
+    eff = [(plant, params)] if plant else []
+    log, _ = simulate_testbed(seed=seed, effects=eff, duration=duration, **kw)
     return [log], dict(spec.get("adapter", {}))
 
 
@@ -105,6 +152,24 @@ def _mcr_case(seed: int, plant: str | None) -> tuple[list[Log], dict]:
     logs = robot_logs(seed, effects=[(plant, dict(spec["params"]))],
                       temperature_starts=spec.get("starts"), **spec.get("sim", {}))
     return logs, {}
+
+
+def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score 95 % interval of a proportion k/n."""
+    if n == 0:
+        return (float("nan"), float("nan"))
+    p = k / n
+    d = 1 + z * z / n
+    mid = (p + z * z / (2 * n)) / d
+    half = z * float(np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))) / d
+    return (max(0.0, mid - half), min(1.0, mid + half))
+
+
+def _check(name: str, k: int, n: int, target: float, op: str) -> dict[str, Any]:
+    rate = k / n if n else float("nan")
+    ok = bool(n) and (rate <= target if op == "<=" else rate >= target)
+    return {"name": name, "count": k, "n": n, "rate": rate, "ci": list(wilson(k, n)),
+            "target": target, "op": op, "passed": ok}
 
 
 @dataclass
@@ -126,23 +191,40 @@ class SelftestReport:
         return sum(g == name for g in got) / len(got) if got else float("nan")
 
     def to_dict(self) -> dict[str, Any]:
-        return {"model": self.model, "replicates": self.replicates,
+        return {"model": self.model, "replicates": self.replicates, "passed": self.passed,
+                "checks": self.checks(),
                 "false_alarm_rate": self.false_alarm_rate, "null_verdicts": self.null_verdicts,
                 "recovery": {k: {"rate": self.recovery_rate(k), "named": v}
                              for k, v in self.recovery.items()},
                 "seconds": self.seconds, "notes": self.notes}
 
+    def checks(self) -> list[dict[str, Any]]:
+        """Each rate against its target (issue 11): false alarms <= 5 %, recovery >= 90 % per
+        effect. ``passed`` judges the measured rate; the Wilson 95 % interval says how much a
+        few replicates can tell."""
+        fa = sum(v != "no-missing-effect" for v in self.null_verdicts)
+        out = [_check("false alarms (no hidden effect)", fa, len(self.null_verdicts), 0.05, "<=")]
+        for k, got in self.recovery.items():
+            out.append(_check(f"recovery of {k}", sum(g == k for g in got), len(got), 0.90, ">="))
+        return out
+
+    @property
+    def passed(self) -> bool:
+        return all(c["passed"] for c in self.checks())
+
     def text(self) -> str:
         lines = [f"selftest of `diagnose --model {self.model}` on fresh simulated replicates "
-                 f"({self.replicates} per case, {self.seconds:.0f} s)",
-                 f"  false alarms (no hidden effect): {self.false_alarm_rate:.0%} "
-                 f"({sum(v != 'no-missing-effect' for v in self.null_verdicts)}/{len(self.null_verdicts)}; "
-                 "target <= 5 %)"]
+                 f"({self.replicates} per case, {self.seconds:.0f} s)"]
+        for c in self.checks():
+            lines.append(f"  {c['name']:<36} {c['count']:>3}/{c['n']:<3} {100 * c['rate']:5.1f} % "
+                         f"[95 % {100 * c['ci'][0]:.0f}-{100 * c['ci'][1]:.0f} %]  target "
+                         f"{c['op']} {100 * c['target']:.0f} %  {'pass' if c['passed'] else 'FAIL'}")
         for k, got in self.recovery.items():
             wrong = sorted({str(g) for g in got if g != k})
-            lines.append(f"  recovery of {k:<20} {self.recovery_rate(k):.0%}"
-                         + (f"  (otherwise: {', '.join(wrong)})" if wrong else ""))
+            if wrong:
+                lines.append(f"  {k}: otherwise named {', '.join(wrong)}")
         lines.extend(f"  note: {n}" for n in self.notes)
+        lines.append("selftest " + ("passed" if self.passed else "FAILED: a rate misses its target"))
         return "\n".join(lines)
 
 

@@ -22,6 +22,13 @@ EXCLUDE_ALWAYS = ("balance_slope", "t", "run", "side", "segment", "direction")
 # noise, so the black box sees them smoothed over +-1 s; their slow physics survives.
 SLOW_CHANNELS = ("battery_voltage", "motor_temperature")
 SLOW_HALF_WIDTH_S = 1.0
+# Inputs of the testbed models whose sensor noise enters the prediction (slip = 1 - V/(r w)):
+# the residual carries -dDP/di x (slip error), which a black box learns from the noise of V and
+# w themselves (measured: r2_cv 0.24 on an independent null with white noise at 2x nominal,
+# naming V and omega). Missing physics is smooth in these variables, their noise is not: the
+# black box sees them time-smoothed.
+NOISY_INPUTS = ("V", "omega", "slip", "slip_velocity", "wheel_angle", "speed")
+NOISY_HALF_WIDTH_S = 1.0
 MAX_TRAIN_ROWS = 2500
 
 
@@ -181,6 +188,8 @@ def residual_structure(adapter: ModelAdapter, ds: Dataset, e: np.ndarray,
     for j, f in enumerate(feats):
         if f in SLOW_CHANNELS:
             X[:, j] = time_smooth(X[:, j], t, ds.run_codes, SLOW_HALF_WIDTH_S)
+        elif f in NOISY_INPUTS and adapter.name in ("soil", "drawbar"):
+            X[:, j] = time_smooth(X[:, j], t, ds.run_codes, NOISY_HALF_WIDTH_S)
     n_splits = min(5, uniq.size)
     # Group folds: whole runs (or blocks) held out together.
     fold_of = {g: i % n_splits for i, g in enumerate(uniq)}

@@ -124,7 +124,8 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
                      carriage_speed: float = 0.05, c1: float = DEFAULT_C1, c2: float = DEFAULT_C2,
                      sweep: str = "triangle", noise: dict[str, float] | None = None,
                      noise_scale: float = 1.0, run_gap: float = 5.0,
-                     load_variation: float = 0.01) -> tuple[Log, dict[str, Any]]:
+                     load_variation: float = 0.01,
+                     noise_correlation_s: float = NOISE_CORRELATION_S) -> tuple[Log, dict[str, Any]]:
     """Simulated testbed log (one run per load, ``duration`` s each) and its truth dict."""
     soil_obj = get_soil(soil)
     if not (5.0 <= rate_hz <= 20.0):
@@ -151,7 +152,8 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
     wheel = Wheel(float(wheel_radius), float(wheel_width))
     r = wheel.radius
     dt = 1.0 / rate_hz
-    rho = math.exp(-dt / NOISE_CORRELATION_S)
+    # AR(1) sensor noise with this correlation time; 0 gives white noise.
+    rho = math.exp(-dt / noise_correlation_s) if noise_correlation_s > 0 else 0.0
     rng = np.random.default_rng(seed)
 
     n_run = int(round(duration * rate_hz))
@@ -243,7 +245,8 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
         "slip_range": [lo, hi], "sweep": sweep,
         "effects": [{"name": k, "params": v} for k, v in eff.items()],
         "noise_scale": float(noise_scale),
-        "noise": {"sd": sd, "model": "AR(1)", "correlation_time_s": NOISE_CORRELATION_S, "rho": rho,
+        "noise": {"sd": sd, "model": "AR(1)" if rho > 0 else "white",
+                  "correlation_time_s": noise_correlation_s, "rho": rho,
                   "load_variation": load_variation},
         "current_to_torque": {"kt": drive["kt"], "i0": drive["i0"],
                               "alpha_per_K": alpha, "theta0_degC": theta0},

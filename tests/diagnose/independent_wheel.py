@@ -1,0 +1,181 @@
+"""An independent Wong–Reece wheel-testbed simulator for known-answer tests of `diagnose`.
+
+It imports nothing of terrainctl's physics (terramechanics/, diagnose/): the stresses, the
+integrals (composite Simpson on a uniform grid per side, not Gauss–Legendre), the entry angle
+(bisection of the vertical force balance) and the bulldozing resistance are written here from
+the equations (methods.md 2.1, 2.5), so a mistake shared with the estimator cannot pass.
+Only the Log container is used, to hand the samples to the tool as a real log would be.
+
+``draw_case`` draws a soil, wheel, load set, slip programme and noise from the family of
+issue 11 (n 0.3-1.6, c 0.2-10 kPa, phi 15-40 deg, k 5-40 mm, c1 0.3-0.5, c2 0.1-0.4, white and
+AR(1) noise); ``simulate_case`` makes the log, with an optional hidden bulldozing resistance
+sized to change the RMS drawbar pull by ``effect_size`` (0.10: the issue's 10 %).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from terrainctl.log import Log
+
+GRID = 121            # Simpson points per side (odd)
+WHEELS = ((0.08, 0.06), (0.1, 0.1), (0.125, 0.08), (0.15, 0.15))   # (r, b) m
+NOISE_SD = {"normal_load": 0.4, "wheel_torque": 0.02, "sinkage": 1e-4, "wheel_omega": 0.004,
+            "carriage_speed": 3e-4, "drawbar_pull": 0.3}
+
+
+@dataclass(frozen=True)
+class Case:
+    n: float
+    K: float          # k_c/b + k_phi, N/m^(n+2)
+    c: float          # Pa
+    phi: float        # rad
+    k: float          # m
+    c1: float
+    c2: float
+    radius: float
+    width: float
+    loads: tuple[float, ...]
+    slip_lo: float
+    slip_hi: float
+    sweep: str        # "triangle" | "steps"
+    rho: float        # AR(1) coefficient of the sensor noise (0: white)
+    noise: float      # multiplier of NOISE_SD
+    gamma: float = 15000.0
+
+
+def _simpson(y: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Composite Simpson over the last axis (odd count), step h per row."""
+    return h / 3.0 * (y[:, 0] + y[:, -1] + 4.0 * y[:, 1:-1:2].sum(axis=1) + 2.0 * y[:, 2:-1:2].sum(axis=1))
+
+
+def forces(case: Case, theta1: np.ndarray, slip: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(W, T, DP) of the rigid wheel at entry angle theta1 (rad) and slip, theta2 = 0."""
+    th1 = np.asarray(theta1, float)[:, None]
+    i = np.asarray(slip, float)[:, None]
+    thm = (case.c1 + case.c2 * i) * th1
+    s = np.linspace(0.0, 1.0, GRID)[None, :]
+    out_w = out_t = out_dp = 0.0
+    for lo, hi, front in ((0.0 * th1, thm, False), (thm, th1, True)):
+        th = lo + (hi - lo) * s
+        if front:
+            arg = np.cos(th) - np.cos(th1)
+        else:   # rear: the front profile mirrored onto [0, theta_m]
+            arg = np.cos(th1 - th / np.maximum(thm, 1e-300) * (th1 - thm)) - np.cos(th1)
+        sigma = case.K * case.radius ** case.n * np.maximum(arg, 0.0) ** case.n
+        j = case.radius * ((th1 - th) - (1.0 - i) * (np.sin(th1) - np.sin(th)))
+        tau = (case.c + sigma * math.tan(case.phi)) * (1.0 - np.exp(-j / case.k))
+        h = (hi - lo)[:, 0] / (GRID - 1)
+        rb = case.radius * case.width
+        out_w = out_w + rb * _simpson(tau * np.sin(th) + sigma * np.cos(th), h)
+        out_dp = out_dp + rb * _simpson(tau * np.cos(th) - sigma * np.sin(th), h)
+        out_t = out_t + case.radius * rb * _simpson(tau, h)
+    return out_w, out_t, out_dp
+
+
+def entry_angle(case: Case, W: np.ndarray, slip: np.ndarray, iters: int = 60) -> np.ndarray:
+    """theta1 where the vertical force equals W: bisection on [1e-4, 1.0] rad."""
+    lo = np.full(W.shape, 1e-4)
+    hi = np.full(W.shape, 1.0)
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        w_mid, _, _ = forces(case, mid, slip)
+        above = w_mid > W
+        hi = np.where(above, mid, hi)
+        lo = np.where(above, lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def bulldozing(case: Case, z: np.ndarray) -> np.ndarray:
+    """Bekker's simplified R_b = b (0.667 z c K_c + 0.5 z^2 gamma K_gamma), with
+    N_q = e^(pi tan phi) tan^2(45 deg + phi/2), N_c = (N_q - 1)/tan phi, N_gamma = 2 (N_q + 1) tan phi,
+    K_c = (N_c - tan phi) cos^2 phi, K_gamma = (2 N_gamma / tan phi + 1) cos^2 phi."""
+    tp = math.tan(case.phi)
+    nq = math.exp(math.pi * tp) * math.tan(math.pi / 4 + case.phi / 2) ** 2
+    nc, ng = (nq - 1.0) / tp, 2.0 * (nq + 1.0) * tp
+    kc = (nc - tp) * math.cos(case.phi) ** 2
+    kg = (2.0 * ng / tp + 1.0) * math.cos(case.phi) ** 2
+    return case.width * (0.667 * z * case.c * kc + 0.5 * z ** 2 * case.gamma * kg)
+
+
+def draw_case(rng: np.random.Generator) -> Case:
+    r, b = WHEELS[int(rng.integers(len(WHEELS)))]
+    n = float(rng.uniform(0.3, 1.6))
+    # K through the pressure at 1 cm of sinkage (8-60 kPa): K itself spans decades with n.
+    p_1cm = float(np.exp(rng.uniform(np.log(8e3), np.log(6e4))))
+    base = dict(n=n, K=p_1cm / 0.01 ** n,
+                c=float(np.exp(rng.uniform(np.log(200.0), np.log(10e3)))),
+                phi=math.radians(float(rng.uniform(15.0, 40.0))), k=float(rng.uniform(0.005, 0.040)),
+                c1=float(rng.uniform(0.3, 0.5)), c2=float(rng.uniform(0.1, 0.4)), radius=r, width=b)
+    probe = Case(**base, loads=(1.0,), slip_lo=0.1, slip_hi=0.6, sweep="triangle", rho=0.0, noise=1.0)
+    # The largest load (60-150 N, a lab testbed's range) sinks the wheel to an entry angle of
+    # 0.3-0.45 rad at 30 % slip: K is scaled to make it so; loads step down to a fifth of it.
+    w_max = float(rng.uniform(60.0, 150.0))
+    w_at = float(forces(probe, np.array([rng.uniform(0.3, 0.45)]), np.array([0.3]))[0][0])
+    base["K"] *= w_max / w_at
+    loads = tuple(float(x) for x in np.linspace(w_max / 5.0, w_max, 8))
+    white = rng.random() < 0.3
+    return Case(**base, loads=loads, slip_lo=float(rng.uniform(0.03, 0.1)),
+                slip_hi=float(rng.uniform(0.5, 0.7)), sweep="steps" if rng.random() < 0.3 else "triangle",
+                rho=0.0 if white else float(np.exp(-0.1 / rng.uniform(0.2, 1.0))),
+                noise=float(rng.uniform(0.5, 2.0)))
+
+
+def _slip_programme(case: Case, n: int) -> np.ndarray:
+    u = np.linspace(0.0, 1.0, n)
+    if case.sweep == "steps":
+        u = np.floor(u * 6.0).clip(0, 5) / 5.0
+    else:
+        u = 1.0 - np.abs(2.0 * u - 1.0)
+    return case.slip_lo + (case.slip_hi - case.slip_lo) * u
+
+
+def _ar1(rng: np.random.Generator, n: int, sd: float, rho: float) -> np.ndarray:
+    e = np.empty(n)
+    e[0] = rng.standard_normal() * sd
+    innov = rng.standard_normal(n) * sd * math.sqrt(1.0 - rho * rho)
+    for t in range(1, n):
+        e[t] = rho * e[t - 1] + innov[t]
+    return e
+
+
+def simulate_case(case: Case, seed: int, effect_size: float = 0.0, duration: float = 10.0,
+                  rate_hz: float = 10.0, speed: float = 0.05) -> tuple[Log, dict]:
+    """A testbed log (one run per load) of ``case``; bulldozing hidden at ``effect_size``."""
+    rng = np.random.default_rng(seed)
+    n = int(duration * rate_hz)
+    t_all, run_all, cols = [], [], {k: [] for k in NOISE_SD}
+    truth_dp, rb_all = [], []
+    for k, load in enumerate(case.loads):
+        i = _slip_programme(case, n)
+        W = load * (1.0 + 0.01 * rng.standard_normal(n))
+        th1 = entry_angle(case, W, i)
+        _, T, DP = forces(case, th1, i)
+        z = case.radius * (1.0 - np.cos(th1))
+        omega = speed / (case.radius * (1.0 - i))
+        t_all.append(k * (duration + 5.0) + np.arange(n) / rate_hz)
+        run_all.append(np.full(n, f"run{k + 1:02d}", dtype=object))
+        for name, v in (("normal_load", W), ("wheel_torque", T), ("sinkage", z),
+                        ("wheel_omega", omega), ("carriage_speed", np.full(n, speed))):
+            cols[name].append(v)
+        truth_dp.append(DP)
+        rb_all.append(bulldozing(case, z))
+    dp = np.concatenate(truth_dp)
+    rb = np.concatenate(rb_all)
+    scale = 0.0
+    if effect_size > 0:
+        # the scale that changes the RMS drawbar pull by effect_size
+        scale = effect_size * float(np.sqrt(np.mean(dp ** 2)) / np.sqrt(np.mean(rb ** 2)))
+    cols["drawbar_pull"] = [dp - scale * rb]
+    t = np.concatenate(t_all)
+    log = Log(channels={}, format="simulated", paths=[], meta={})
+    for name, parts in cols.items():
+        v = np.concatenate(parts)
+        log.add(name, t, v + _ar1(rng, v.size, NOISE_SD[name] * case.noise, case.rho))
+    log.add("run", t, np.concatenate(run_all))
+    log.meta["geometry"] = {"wheel_radius": case.radius, "wheel_width": case.width}
+    log.run = f"independent-{seed}"
+    return log, {"case": case, "bulldozing_scale": scale}
