@@ -1,6 +1,9 @@
 """Speed of `diagnose`: one full screening of every registry candidate on ~10k samples.
 
-Goal: < 10 s on the project machine (2 cores, shared). Prints the figures; not a timed test.
+Goal (issue 11): with n free (the soil baseline is the fit --model soil estimator, all seven
+parameters free) the soil diagnosis of 10k testbed samples takes < 5 s of one core. CPU seconds
+are printed next to wall seconds: on the shared machine the wall time says more about the
+neighbours. Prints the figures; not a timed test.
 Run: /work/venv/bin/python benchmarks/diagnose.py [--bootstrap B]
 """
 
@@ -20,18 +23,21 @@ def main() -> None:
 
     B = int(sys.argv[sys.argv.index("--bootstrap") + 1]) if "--bootstrap" in sys.argv else 0
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    # soil: 8 runs x 125 s at 10 Hz = 10 000 samples, each sample 3 outputs (W, T, DP)
+    # soil: 8 runs x 125 s at 10 Hz = 10 000 samples, each sample 3 outputs (z, T, DP)
     log, _ = simulate_testbed(seed=1, effects=[("bulldozing", {})], duration=125.0)
     from terrainctl.diagnose.adapters import SoilAdapter
     from terrainctl.diagnose.effects import builtin_registry
     from terrainctl.diagnose.engine import forward_select
     ad = SoilAdapter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ds = ad.dataset([log])
+    print(f"soil: dataset and its baseline estimate (fit --model soil, n free) on {ds.n} samples: "
+          f"{time.perf_counter() - t0:.1f} s, {time.process_time() - c0:.1f} s CPU")
     # CPU seconds too: on a shared machine the wall time says more about the neighbours.
     t0, c0 = time.perf_counter(), time.process_time()
     forward_select(ad, ds, builtin_registry().for_model("soil"), max_steps=1)
     print(f"soil: base fit + screening of all 6 candidates on {ds.n} samples: "
-          f"{time.perf_counter() - t0:.1f} s, {time.process_time() - c0:.1f} s CPU (goal < 10 s)")
+          f"{time.perf_counter() - t0:.1f} s, {time.process_time() - c0:.1f} s CPU")
     t0, c0 = time.perf_counter(), time.process_time()
     res = diagnose([log], "soil", max_steps=1, bootstrap=B)
     dt = time.perf_counter() - t0
@@ -39,7 +45,8 @@ def main() -> None:
     n_c = sum(c.test_kind != "not-testable" for c in res.candidates)
     print(f"soil: {res.data['n_samples']} samples x {len(res.data['outputs'])} outputs, "
           f"{n_c} candidates screened (score test, leave-one-run-out, BIC), black box, views: "
-          f"{dt:.1f} s, {dc:.1f} s CPU -> {res.verdict} {res.effect}" + (f" (bootstrap B={B})" if B else ""))
+          f"{dt:.1f} s, {dc:.1f} s CPU (goal < 5 s CPU) -> {res.verdict} {res.effect}"
+          + (f" (bootstrap B={B})" if B else ""))
     # mcr: 6 VFR runs, ~6000 increasing-rate samples; repeat twice for ~12k
     logs = robot_logs(1, effects=[("speed-dependence", {})]) + robot_logs(2, effects=[("speed-dependence", {})])
     t0 = time.perf_counter()

@@ -20,17 +20,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 DURATION_S = 10.0   # per run (8 runs, 10 Hz: 800 samples)
 
 
-def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    if n == 0:
-        return (float("nan"), float("nan"))
-    p = k / n
-    d = 1 + z * z / n
-    mid = (p + z * z / (2 * n)) / d
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return (max(0.0, mid - half), min(1.0, mid + half))
-
-
 def summary(rows: list[dict]) -> str:
+    from terrainctl.diagnose.selftest import wilson
     out = []
     nulls = [r for r in rows if r["effect_size"] == 0]
     eff = [r for r in rows if r["effect_size"] > 0]

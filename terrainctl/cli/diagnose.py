@@ -23,6 +23,25 @@ def _num(x: Optional[float], fmt: str = ".3g") -> str:
     return format(x, fmt) if x is not None and math.isfinite(x) else "-"
 
 
+# SI -> the units fit uses (kPa, deg, mm), by the parameter's SI unit
+SHOWN_UNITS = {"Pa": ("kPa", 1e-3), "rad": ("deg", 180.0 / math.pi), "m": ("mm", 1e3)}
+
+
+def _shown(value: Optional[float], unit: str) -> tuple[str, float]:
+    u, f = SHOWN_UNITS.get(unit, (unit, 1.0))
+    return u, (value * f if value is not None else float("nan"))
+
+
+def _param_lines(params: dict, ci: dict, units: dict) -> list[str]:
+    out = [f"  {'parameter':<28} {'value':>11} {'95 % HAC interval':>25}  unit"]
+    for k, v in params.items():
+        u, val = _shown(v, units.get(k, ""))
+        _, lo = _shown(ci[k][0], units.get(k, ""))
+        _, hi = _shown(ci[k][1], units.get(k, ""))
+        out.append(f"  {k:<28} {val:>11.4g} {'[' + format(lo, '.4g') + ', ' + format(hi, '.4g') + ']':>25}  {u}")
+    return out
+
+
 def _print_human(d: dict) -> None:
     out = []
     unit = d["data"]["primary_unit"]
@@ -35,31 +54,43 @@ def _print_human(d: dict) -> None:
     b = d["baseline"]
     out.append(f"baseline: fit {_num(b['fit_percent'], '.1f')} %  RMSE {_num(b['rmse'])}  "
                f"held-out RMSE {_num(b['heldout_rmse'])}  held-out fit {_num(b['heldout_fit_percent'], '.1f')} %")
+    if not d["after"]:
+        out.extend(_param_lines(b["params"], b["param_ci"], b.get("param_units", {})))
     if d["after"]:
         a = d["after"]
         out.append(f"with {' + '.join(d['with'])}: fit {_num(a['fit_percent'], '.1f')} %  RMSE {_num(a['rmse'])}  "
                    f"held-out RMSE {_num(a['heldout_rmse'])}  held-out fit {_num(a['heldout_fit_percent'], '.1f')} %")
         out.append("parameter shifts (95 % HAC intervals):")
+        units = a.get("param_units", {})
         for s in d["parameter_shifts"]:
+            u, after = _shown(s["after"], units.get(s["name"], ""))
+            ci_a = [_shown(x, units.get(s["name"], ""))[1] for x in s["after_ci"]]
             if s["before"] is None:
-                out.append(f"  {s['name']:<28} new      {s['after']:.4g} [{s['after_ci'][0]:.3g}, {s['after_ci'][1]:.3g}]")
+                out.append(f"  {s['name']:<28} new      {after:.4g} [{ci_a[0]:.3g}, {ci_a[1]:.3g}] {u}")
             else:
-                out.append(f"  {s['name']:<28} {s['before']:.4g} [{s['before_ci'][0]:.3g}, {s['before_ci'][1]:.3g}]"
-                           f" -> {s['after']:.4g} [{s['after_ci'][0]:.3g}, {s['after_ci'][1]:.3g}]")
+                before = _shown(s["before"], units.get(s["name"], ""))[1]
+                ci_b = [_shown(x, units.get(s["name"], ""))[1] for x in s["before_ci"]]
+                out.append(f"  {s['name']:<28} {before:.4g} [{ci_b[0]:.3g}, {ci_b[1]:.3g}]"
+                           f" -> {after:.4g} [{ci_a[0]:.3g}, {ci_a[1]:.3g}] {u}")
     title = "re-screen of the rest of the registry" if d["with"] else "candidate effects"
     accepted = [c["name"] for c in d["candidates"] if c["accepted"]]
     if len(d["steps"]) > 1 and accepted:
         # Rows of rejected effects come from the last screening, after the accepted ones were added.
         title += f" (others as re-screened with {' + '.join(accepted)})"
     out.append(f"{title} (accept: p_adj < 0.05, held-out gain > 2.5 % and better in most folds where it acts, dBIC < -10):")
-    out.append(f"  {'effect':<20} {'held-out gain':>13} {'RMSE':>8} {'p_adj':>9} {'dBIC':>9} {'folds':>6}  verdict"
-               "   (folds: better / where the term acts)")
+    boot = any("p_boot" in c for c in d["candidates"])
+    out.append(f"  {'effect':<20} {'held-out gain':>13} {'RMSE':>8} {'p_adj':>9}"
+               + (f" {'p_boot':>7}" if boot else "")
+               + f" {'dBIC':>9} {'folds':>6}  verdict   (folds: better / where the term acts)")
     for c in d["candidates"]:
         mark = "ACCEPTED" if c["accepted"] else ("passes" if c["passes_gates"] else "")
         why = mark or c["reason"].split("; ")[0]
         folds = f"{c['folds_improved_active']}/{c['folds_active']}" if c["test"] != "not-testable" else "-"
+        pb = f" {_num(c.get('p_boot'), '.2g'):>7}" if boot else ""
         out.append(f"  {c['name']:<20} {_pct(c['heldout_gain']):>13} {_pct(c['heldout_rmse_change']):>8} "
-                   f"{_num(c['p_adj'], '.2g'):>9} {_num(c['delta_bic'], '.1f'):>9} {folds:>6}  {why}")
+                   f"{_num(c['p_adj'], '.2g'):>9}{pb} {_num(c['delta_bic'], '.1f'):>9} {folds:>6}  {why}")
+    if boot:
+        out.append("  p_boot: block-bootstrap max-|t| over the registry (family-wise, --bootstrap)")
     if len(d["steps"]) > 1:
         dropped = [c for c in d["steps"][0] if c["passes_gates"] and c["name"] not in accepted]
         if dropped:
@@ -71,7 +102,8 @@ def _print_human(d: dict) -> None:
                + (f", depends on {', '.join(rs['variables'])}" if rs["variables"] else ""))
     diag = d["diagnostics_after"] or d["diagnostics"]
     if diag["binned_flagged"]:
-        out.append(f"binned residuals off zero (autocorrelation-aware 95 % CI) vs: {', '.join(diag['binned_flagged'])}")
+        out.append("binned residual means off zero (autocorrelation-aware 95 % CI; a view to look "
+                   f"at, not a verdict) vs: {', '.join(diag['binned_flagged'])}")
     for w in diag["warnings"][:6]:
         out.append(f"  warning: {w}")
     out.append("")

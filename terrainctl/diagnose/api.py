@@ -36,7 +36,8 @@ def summary(state: State, ds: Dataset) -> dict[str, Any]:
             "rmse": m.rmse, "bias": m.bias, "heldout_fit_percent": m.heldout_fit_percent,
             "heldout_bias": m.heldout_bias, "primary": ds.primary,
             "outputs": {o: mm.to_dict() for o, mm in state.metrics.items()},
-            "at_bound": list(state.fit.at_bound)}
+            "at_bound": list(state.fit.at_bound),
+            "param_units": dict(zip(state.comp.names, state.comp.units))}
 
 
 def primary_residual(state: State, ds: Dataset) -> np.ndarray:
@@ -140,8 +141,10 @@ def verdict_message(verdict: str, effect: str | None, cands: list[Candidate],
         best = max(tested, key=lambda c: c.heldout_gain, default=None)
         tail = f" (best candidate {best.name}: held-out gain {100 * best.heldout_gain:+.1f} %)" if best else ""
         rest = "the rest of the registry" if with_ else "the registry"
-        parts.append(f"no missing effect found in {rest}{tail}; no residual structure left "
-                     f"(black-box r2_cv {rs.r2_cv:.2f})" if math.isfinite(rs.r2_cv)
+        # The black box predicts nothing on held-out runs: say that, not "no structure", since
+        # the binned views may still show small offsets the gates did not count.
+        parts.append(f"no missing effect found in {rest}{tail}; the black-box residual model "
+                     f"predicts nothing on held-out runs (r2_cv {rs.r2_cv:.2f})" if math.isfinite(rs.r2_cv)
                      else f"no missing effect found in {rest}{tail}")
     return "; ".join(parts)
 

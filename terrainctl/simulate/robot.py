@@ -118,7 +118,9 @@ MANOEUVRES = ("vfr", "fsp", "spiral")
 EFFECTS: dict[str, dict[str, float | None]] = {
     "speed-dependence": {"exponent": 0.3, "v_ref": None},
     "viscous": {"c": 0.6},
-    "temperature-torque": {"alpha": 0.004, "start": 60.0, "t_ref": 25.0},
+    # K_t = K_t0 (1 + alpha (T - t_ref)), alpha < 0: K_t falls when hot (one sign convention
+    # with the testbed simulator, the diagnose registry and methods.md 2.5)
+    "temperature-torque": {"alpha": -0.004, "start": 60.0, "t_ref": 25.0},
     "dynamics": {"inertia": 0.08},
     "gyro-bias": {"bias": 0.01, "drift": 2e-4},
     "noise": {"scale": 2.0},
@@ -471,7 +473,7 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
     kt_ratio = np.ones(n)
     if "temperature-torque" in eff:
         p = eff["temperature-torque"]
-        kt_ratio = np.clip(1.0 - p["alpha"] * (temp - p["t_ref"]), 0.2, None)
+        kt_ratio = np.clip(1.0 + p["alpha"] * (temp - p["t_ref"]), 0.2, None)
         current = current / kt_ratio  # same torque needs more current when Kt falls
     # outer side (right on a left turn) draws a little more
     asym = rp.side_asymmetry * np.tanh(w / 0.05)

@@ -40,7 +40,7 @@ def test_temperature_torque_named_with_runs_at_different_temperatures():
     res = diagnose(robot_logs(1, effects=[("temperature-torque", {})],
                               temperature_starts=[30, 40, 50, 60, 70, 80]), "mcr", max_steps=1)
     c = _named_and_improves(res, "temperature-torque")
-    # the simulator's K_t falls 0.4 %/K: I = I_MCR / (1 - 0.004 (Theta - 25))
+    # the simulator's K_t = K_t0 (1 + alpha (Theta - 25)) with alpha -0.004: the same alpha
     assert abs(c.params["alpha"] + 0.004) < 0.001
 
 

@@ -174,7 +174,7 @@ def test_effect_viscous_adds_c_times_rate():
 
 def test_effect_temperature_torque_raises_current():
     base, _ = simulate_robot("vfr", seed=6)
-    hot, truth = simulate_robot("vfr", seed=6, effects=[("temperature-torque", {"alpha": 0.004, "start": 60.0})])
+    hot, truth = simulate_robot("vfr", seed=6, effects=[("temperature-torque", {"alpha": -0.004, "start": 60.0})])
     temp = hot["motor_temperature"].v
     ratio = _current_mean(hot) / _current_mean(base)
     expected = 1.0 / (1.0 - 0.004 * (temp - 25.0))
