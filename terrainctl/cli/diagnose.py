@@ -168,8 +168,11 @@ def diagnose_cmd(
             kw["known"] = _known_option(pressure_sinkage, known)
         if torque_constant is not None:
             kw.update(torque_constant=torque_constant, current_offset=current_offset)
+    import sys
+    # Progress on stderr only on a terminal (a pipe or a test gets the results alone).
+    say = (lambda m: info(f"diagnose: {m} ...")) if sys.stderr.isatty() else None
     res = diagnose(runs, model, with_=list(with_ or []), effects_files=files, bootstrap=bootstrap,
-                   seed=seed, max_steps=max_steps, exact_cv=exact_cv, **kw)
+                   seed=seed, max_steps=max_steps, exact_cv=exact_cv, progress=say, **kw)
     d = res.to_dict()
     if plot is not None:
         from ..diagnose.plots import write_plots

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -156,8 +156,10 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
              effects_files: Sequence[str | Path] = (), bootstrap: int = 0, seed: int = 0,
              max_steps: int = 3, exact_cv: bool = False, adapter: ModelAdapter | None = None,
              registry: Registry | None = None, dataset: Dataset | None = None,
+             progress: Callable[[str], None] | None = None,
              **adapter_kw: Any) -> DiagnoseResult:
-    """Run the whole loop on loaded runs (``Log`` objects) for one model."""
+    """Run the whole loop on loaded runs (``Log`` objects) for one model; ``progress`` gets
+    a line per stage (baseline, screening k of N, re-screening, bootstrap, black box)."""
     adapter = adapter or get_adapter(model, **adapter_kw)
     registry = registry or make_registry(model, effects_files)
     ds = dataset or adapter.dataset(list(logs))
@@ -169,8 +171,11 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
         if e.name in {f.name for f in forced}:
             raise UsageError(f"--with {name} given twice")
         forced.append(e)
-    sel = forward_select(adapter, ds, effects, forced, max_steps=max_steps, exact_cv=exact_cv)
+    sel = forward_select(adapter, ds, effects, forced, max_steps=max_steps, exact_cv=exact_cv,
+                         progress=progress)
     if bootstrap and sel.steps:
+        if progress is not None:
+            progress(f"bootstrap, B = {bootstrap}")
         before = sel.forced or sel.base
         bootstrap_maxt(ds, before, sel.steps[0], bootstrap, seed=seed)
     # Each candidate's row: from the step it was selected in, else its last screening.
@@ -183,6 +188,8 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
     cands = [last[n] for n in order if n in last]
     cands.sort(key=lambda c: (not c.accepted, -(c.heldout_gain if math.isfinite(c.heldout_gain) else -9)))
     e_final = primary_residual(sel.final, ds)
+    if progress is not None:
+        progress("black-box residual check")
     rs = residual_structure(adapter, ds, e_final, seed=seed)
     effect = sel.selected[0] if sel.selected else None
     if rs.present:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 from scipy.optimize import lsq_linear
@@ -298,7 +298,8 @@ def gauss_newton_start(state: State, comp1: Composite, G: np.ndarray,
 
 
 def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequence[Effect],
-           exact_cv: bool = False) -> Screen:
+           exact_cv: bool = False, progress: Callable[[str], None] | None = None,
+           label: str = "screening") -> Screen:
     """Score test on [J, g] (HAC/cluster) + Holm, held-out gain by fold, delta BIC."""
     adapter = adapter.bound(ds)
     n_out = len(ds.outputs)
@@ -308,7 +309,9 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
     Gs: dict[str, np.ndarray] = {}
     K = len(ds.folds)
     base_primary_cv = state.metrics[ds.primary].heldout_rmse
-    for eff in candidates:
+    for k_eff, eff in enumerate(candidates):
+        if progress is not None:
+            progress(f"{label} {k_eff + 1} of {len(candidates)}: {eff.name}")
         miss = missing_variables(eff, ds)
         if miss:
             out.append(Candidate(eff.name, float("nan"), float("nan"), float("nan"), float("nan"), 0,
@@ -439,16 +442,20 @@ class Selection:
 
 def forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequence[Effect],
                    forced: Sequence[Effect] = (), max_steps: int = 3,
-                   exact_cv: bool = False) -> Selection:
+                   exact_cv: bool = False,
+                   progress: Callable[[str], None] | None = None) -> Selection:
     # One BLAS thread: the soil screen of benchmarks/diagnose.py took 10.9 s CPU and 48 s wall
     # instead of 4.2 s and 21 s (2 cores shared with other jobs).
     with single_thread():
-        return _forward_select(adapter, ds, registry_effects, forced, max_steps, exact_cv)
+        return _forward_select(adapter, ds, registry_effects, forced, max_steps, exact_cv, progress)
 
 
 def _forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequence[Effect],
-                    forced: Sequence[Effect], max_steps: int, exact_cv: bool) -> Selection:
+                    forced: Sequence[Effect], max_steps: int, exact_cv: bool,
+                    progress: Callable[[str], None] | None = None) -> Selection:
     adapter = adapter.bound(ds)
+    if progress is not None:
+        progress(f"baseline fit on {ds.n} samples")
     weights, first = output_weights(adapter, ds)
     base = build_state(adapter, ds, [], weights, first.x, exact_cv=exact_cv)
     current = base
@@ -467,7 +474,8 @@ def _forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequen
         remaining = [e for e in registry_effects if e.name not in taken]
         if not remaining:
             break
-        scr = screen(adapter, ds, current, remaining, exact_cv=exact_cv)
+        scr = screen(adapter, ds, current, remaining, exact_cv=exact_cv, progress=progress,
+                     label="screening" if not steps else "re-screening")
         steps.append(scr)
         passing = [c for c in scr.candidates if c.passes]
         if not passing:

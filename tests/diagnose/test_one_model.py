@@ -64,3 +64,12 @@ def test_null_across_soils_no_alarm():
         res = diagnose([log], "soil", max_steps=1)
         assert res.verdict == "no-missing-effect", (soil, res.message)
         assert np.isfinite(res.baseline["heldout_rmse"])
+
+
+def test_progress_reports_every_stage(sandy_loam):
+    log, _ = sandy_loam
+    lines: list[str] = []
+    diagnose([log], "soil", max_steps=1, progress=lines.append)
+    assert lines[0].startswith("baseline fit on")
+    assert lines[1] == "screening 1 of 6: bulldozing" and lines[6].startswith("screening 6 of 6")
+    assert lines[-1] == "black-box residual check"
