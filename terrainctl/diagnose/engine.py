@@ -347,9 +347,11 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
         x_off = s1.fit.x.copy()
         x_off[cols] = comp1.x0[cols]
         p_off = comp1.predict(x_off, ds.frame)
-        dpred = np.concatenate([(s1.pred[o] - p_off[o]) * state.weights[o] for o in ds.outputs])
-        active = np.array([float(np.sqrt(np.mean(dpred[_stack_rows(te, ds.n, n_out)] ** 2))) > ACTIVE_RMS
-                           for _tr, te in ds.folds])
+        # Per sample, the change over all outputs (in noise units): averaging over the stacked
+        # outputs diluted a term acting on one output of three by sqrt(3) (dynamics inertia
+        # 0.1 kg m^2 moved T by 0.43 noise sd and counted in no fold).
+        dpred2 = sum(((s1.pred[o] - p_off[o]) * state.weights[o]) ** 2 for o in ds.outputs)
+        active = np.array([float(np.sqrt(np.mean(dpred2[te]))) > ACTIVE_RMS for _tr, te in ds.folds])
         rmse_change = float(s1.metrics[ds.primary].heldout_rmse / base_primary_cv - 1.0) \
             if base_primary_cv > 0 else float("nan")
         by_out = {o: float(s1.metrics[o].heldout_rmse / state.metrics[o].heldout_rmse - 1.0)

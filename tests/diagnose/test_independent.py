@@ -48,6 +48,7 @@ def test_fit_recovers_an_independent_null():
     assert abs(wr.params["n"] - case.n) < 0.1
 
 
+@pytest.mark.slow
 def test_diagnose_independent_null_and_hidden_bulldozing():
     case = draw_case(np.random.default_rng([0, 1]))
     null, _ = simulate_case(case, seed=11, duration=10.0)

@@ -8,9 +8,18 @@ import pytest
 from terrainctl.diagnose import diagnose
 from terrainctl.simulate.testbed import simulate_testbed
 
+def _slip_shape(p: dict) -> float:
+    """How much more the wheel sinks at slip 0.7 than at 0.1: z(0.7)/z(0.1) of the slip-sinkage
+    law z = z0 (1 + S i)/(1 - b i). With n free (issue 11) the static sinkage z0 trades off with
+    a common factor of the law, and S with b; this ratio is what the data identify."""
+    f = lambda i: (1 + p["S"] * i) / (1 - p["b"] * i)  # noqa: E731
+    return f(0.7) / f(0.1)
+
+
 CASES = [
     # name, simulator params, check(params) against the truth
-    ("slip-sinkage", {}, lambda p: abs(p["S"] - 1.0) < 0.2 and abs(p["b"] - 0.5) < 0.15),
+    # slip-sinkage truth: Lyasko S = 1, b = 0.5, ratio 2.26
+    ("slip-sinkage", {}, lambda p: abs(_slip_shape(p) / _slip_shape({"S": 1.0, "b": 0.5}) - 1) < 0.1),
     ("grouser", {}, lambda p: abs(p["height"] - 0.01) < 0.002),
     ("rate-shear", {"beta": 0.08}, lambda p: abs(p["beta"] - 0.08) < 0.04),
     ("dynamics", {"inertia": 0.1}, lambda p: abs(p["inertia"] - 0.1) < 0.04),
