@@ -127,8 +127,8 @@ def collect_inputs(patterns: list[str], manifest: Path | None = None,
         if not hits:
             res.unmatched.append(spec)
         for h in hits:
-            # Truth sidecars sit beside simulated logs and match "*" globs; they are not logs.
-            if h.endswith(".truth.json"):
+            # Truth sidecars and metadata files sit beside logs and match "*" globs; not logs.
+            if h.endswith((".truth.json", ".meta.json")):
                 continue
             reason = not_a_log_reason(h)
             if reason is not None:
@@ -205,8 +205,8 @@ def plan_jobs(runs: list[list[Path]], command: str, args: list[str],
 def _file_entries(path: Path) -> list[Path]:
     if path.is_dir():
         return sorted(p for p in path.rglob("*") if p.is_file())
-    side = path.with_name(path.name + ".truth.json")
-    return [path] + ([side] if side.is_file() else [])
+    sides = [path.with_name(path.name + s) for s in (".truth.json", ".meta.json")]
+    return [path] + [s for s in sides if s.is_file()]
 
 
 def _sha256(path: Path) -> str:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -36,7 +36,8 @@ def summary(state: State, ds: Dataset) -> dict[str, Any]:
             "rmse": m.rmse, "bias": m.bias, "heldout_fit_percent": m.heldout_fit_percent,
             "heldout_bias": m.heldout_bias, "primary": ds.primary,
             "outputs": {o: mm.to_dict() for o, mm in state.metrics.items()},
-            "at_bound": list(state.fit.at_bound)}
+            "at_bound": list(state.fit.at_bound),
+            "param_units": dict(zip(state.comp.names, state.comp.units))}
 
 
 def primary_residual(state: State, ds: Dataset) -> np.ndarray:
@@ -140,8 +141,10 @@ def verdict_message(verdict: str, effect: str | None, cands: list[Candidate],
         best = max(tested, key=lambda c: c.heldout_gain, default=None)
         tail = f" (best candidate {best.name}: held-out gain {100 * best.heldout_gain:+.1f} %)" if best else ""
         rest = "the rest of the registry" if with_ else "the registry"
-        parts.append(f"no missing effect found in {rest}{tail}; no residual structure left "
-                     f"(black-box r2_cv {rs.r2_cv:.2f})" if math.isfinite(rs.r2_cv)
+        # The black box predicts nothing on held-out runs: say that, not "no structure", since
+        # the binned views may still show small offsets the gates did not count.
+        parts.append(f"no missing effect found in {rest}{tail}; the black-box residual model "
+                     f"predicts nothing on held-out runs (r2_cv {rs.r2_cv:.2f})" if math.isfinite(rs.r2_cv)
                      else f"no missing effect found in {rest}{tail}")
     return "; ".join(parts)
 
@@ -153,11 +156,14 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
              effects_files: Sequence[str | Path] = (), bootstrap: int = 0, seed: int = 0,
              max_steps: int = 3, exact_cv: bool = False, adapter: ModelAdapter | None = None,
              registry: Registry | None = None, dataset: Dataset | None = None,
+             progress: Callable[[str], None] | None = None,
              **adapter_kw: Any) -> DiagnoseResult:
-    """Run the whole loop on loaded runs (``Log`` objects) for one model."""
+    """Run the whole loop on loaded runs (``Log`` objects) for one model; ``progress`` gets
+    a line per stage (baseline, screening k of N, re-screening, bootstrap, black box)."""
     adapter = adapter or get_adapter(model, **adapter_kw)
     registry = registry or make_registry(model, effects_files)
     ds = dataset or adapter.dataset(list(logs))
+    adapter = adapter.bound(ds)
     effects = registry.for_model(model)
     forced: list[Effect] = []
     for name in with_:
@@ -165,8 +171,11 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
         if e.name in {f.name for f in forced}:
             raise UsageError(f"--with {name} given twice")
         forced.append(e)
-    sel = forward_select(adapter, ds, effects, forced, max_steps=max_steps, exact_cv=exact_cv)
+    sel = forward_select(adapter, ds, effects, forced, max_steps=max_steps, exact_cv=exact_cv,
+                         progress=progress)
     if bootstrap and sel.steps:
+        if progress is not None:
+            progress(f"bootstrap, B = {bootstrap}")
         before = sel.forced or sel.base
         bootstrap_maxt(ds, before, sel.steps[0], bootstrap, seed=seed)
     # Each candidate's row: from the step it was selected in, else its last screening.
@@ -179,6 +188,8 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
     cands = [last[n] for n in order if n in last]
     cands.sort(key=lambda c: (not c.accepted, -(c.heldout_gain if math.isfinite(c.heldout_gain) else -9)))
     e_final = primary_residual(sel.final, ds)
+    if progress is not None:
+        progress("black-box residual check")
     rs = residual_structure(adapter, ds, e_final, seed=seed)
     effect = sel.selected[0] if sel.selected else None
     if rs.present:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 from scipy.optimize import lsq_linear
@@ -67,6 +67,7 @@ def metrics(y: np.ndarray, yhat: np.ndarray, y_cv: np.ndarray) -> Metrics:
 class CV:
     sse: np.ndarray                 # weighted stacked SSE per fold
     pred: dict[str, np.ndarray]     # held-out predictions per output (physical units)
+    refits: int = 0                 # folds whose one-step update was not trusted and refitted
 
 
 @dataclass
@@ -98,9 +99,15 @@ class State:
 
 def output_weights(adapter: ModelAdapter, ds: Dataset, effects: Sequence[Effect] = (),
                    x0: dict[str, float] | None = None) -> tuple[dict[str, float], FitResult]:
-    """Weights 1/RMS per output from a first fit, so each output counts by its own noise."""
+    """Weights 1/RMS per output from a first fit, so each output counts by its own noise; an
+    adapter with its own estimator (soil: fit --model soil) gives that estimator's weights."""
+    adapter = adapter.bound(ds)
     comp = Composite(adapter, effects)
     allrows = np.arange(ds.n)
+    if ds.problem is not None and ds.problem.weights is not None:
+        w = {o: float(ds.problem.weights[o]) for o in ds.outputs}
+        start = comp.start(x0 if x0 is not None else adapter.initial(ds))
+        return w, fit(comp, ds, allrows, w, start)
     w = {}
     for o in ds.outputs:
         y = ds.y(o)
@@ -115,6 +122,7 @@ def output_weights(adapter: ModelAdapter, ds: Dataset, effects: Sequence[Effect]
 def build_state(adapter: ModelAdapter, ds: Dataset, effects: Sequence[Effect],
                 weights: dict[str, float], x0: np.ndarray | None = None,
                 exact_cv: bool = False, max_nfev: int = 200) -> State:
+    adapter = adapter.bound(ds)
     comp = Composite(adapter, effects)
     allrows = np.arange(ds.n)
     if x0 is None:
@@ -133,6 +141,13 @@ def _stack_rows(idx: np.ndarray, n: int, n_out: int) -> np.ndarray:
     return np.concatenate([idx + k * n for k in range(n_out)])
 
 
+# A one-step fold update is trusted when the training RSS falls by at least this share of what
+# its linearisation predicts (a trust-region ratio); otherwise the fold is refitted in full. On
+# BorealTC sandy loam the one step scored speed-dependence -568 % where the refit gives +55 %:
+# its exponent trades off with i_max, and the linear step overshot far outside the valley.
+TRUST_RATIO = 0.5
+
+
 def cross_validate(comp: Composite, res: FitResult, ds: Dataset, weights: dict[str, float],
                    exact: bool = False) -> CV:
     n, n_out = ds.n, len(ds.outputs)
@@ -145,22 +160,39 @@ def cross_validate(comp: Composite, res: FitResult, ds: Dataset, weights: dict[s
     ub = (comp.upper - res.x) / comp.scale
     sse = np.zeros(len(ds.folds))
     pred = {o: np.full(n, np.nan) for o in ds.outputs}
+    refits = 0
     for k, (train, test) in enumerate(ds.folds):
-        if exact:
-            xk = fit(comp, ds, train, weights, res.x).x
-        else:
+        xk = fit(comp, ds, train, weights, res.x).x if exact else None
+        if xk is None:
             rows = _stack_rows(train, n, n_out)
             # Same bounded least squares on the QR-reduced p x p system (much cheaper).
             Q, Rm = np.linalg.qr(Js[rows])
             sol = lsq_linear(Rm, Q.T @ r[rows], bounds=(np.minimum(lb, 0), np.maximum(ub, 0)),
                              method="bvls", max_iter=200)
             xk = np.clip(res.x + sol.x * comp.scale, comp.lower, comp.upper)
+            if not _step_trusted(comp, ds, train, weights, r[rows], Js[rows], sol.x, xk):
+                xk = fit(comp, ds, train, weights, res.x).x
+                refits += 1
         pk = comp.predict(xk, ds.frame.iloc[test])
         e = np.concatenate([(ds.y(o)[test] - pk[o]) * weights[o] for o in ds.outputs])
         sse[k] = float(e @ e)
         for o in ds.outputs:
             pred[o][test] = pk[o]
-    return CV(sse, pred)
+    return CV(sse, pred, refits)
+
+
+def _step_trusted(comp: Composite, ds: Dataset, train: np.ndarray, weights: dict[str, float],
+                  r0: np.ndarray, J: np.ndarray, step: np.ndarray, xk: np.ndarray) -> bool:
+    """Does the nonlinear training RSS at the one-step update fall by at least TRUST_RATIO of
+    the decrease its linearisation predicts?"""
+    rss0 = float(r0 @ r0)
+    lin = r0 - J @ step
+    predicted = rss0 - float(lin @ lin)
+    if predicted <= 1e-9 * max(rss0, 1e-300):
+        return True          # no move: nothing to distrust
+    rk = stack_targets(ds, train, weights) - comp.stacked(xk, ds.frame.iloc[train], weights)
+    actual = rss0 - float(rk @ rk) if np.all(np.isfinite(rk)) else -np.inf
+    return actual >= TRUST_RATIO * predicted
 
 
 def sandwich(jac: np.ndarray, r: np.ndarray, n_out: int, runs: np.ndarray,
@@ -232,24 +264,44 @@ def null_start(state: State, comp1: Composite) -> np.ndarray:
     return np.concatenate([state.fit.x, comp1.x0[state.comp.x0.size:]])
 
 
-def gauss_newton_start(state: State, comp1: Composite, G: np.ndarray) -> np.ndarray:
+def gauss_newton_start(state: State, comp1: Composite, G: np.ndarray,
+                       ds: Dataset | None = None) -> np.ndarray:
     """Start for the fit of state's model plus new effects: one bounded Gauss-Newton step on
     [J, G] (G: the new columns at their null) from state's optimum, the score test's own
     linearisation. The null puts a scale-like term on its bound, where the first steps of the
     bounded fit are confined by the bound scaling; this start is inside, in the joint direction
-    of base parameters and term, and an unbounded step clipped to the bounds would not be."""
+    of base parameters and term, and an unbounded step clipped to the bounds would not be.
+
+    With ``ds`` the step is damped: the best of the full step, 1/2, 1/4, 1/10 and the null by
+    the weighted residual. A parameter the model holds nonlinearly (the soil modulus K, the
+    exponent n) can be thrown onto a bound by the full linear step, where the fit then stays
+    in a far worse minimum (measured: K 2.9e6 -> 1e4, RSS 1e9 against 1.7e3 from the null)."""
     x_null = null_start(state, comp1)
     A = np.hstack([state.fit.jac, G]) * comp1.scale[None, :]
     lb = np.minimum((comp1.lower - x_null) / comp1.scale, 0.0)
     ub = np.maximum((comp1.upper - x_null) / comp1.scale, 0.0)
     Q, R = np.linalg.qr(A)
     sol = lsq_linear(R, Q.T @ state.resid, bounds=(lb, ub), method="bvls", max_iter=200)
-    return np.clip(x_null + sol.x * comp1.scale, comp1.lower, comp1.upper)
+    full = np.clip(x_null + sol.x * comp1.scale, comp1.lower, comp1.upper)
+    if ds is None:
+        return full
+    allrows = np.arange(ds.n)
+    y = stack_targets(ds, allrows, state.weights)
+    best, best_rss = full, float("inf")
+    for a in (1.0, 0.5, 0.25, 0.1, 0.0):
+        x = np.clip(x_null + a * (full - x_null), comp1.lower, comp1.upper)
+        r = y - comp1.stacked(x, ds.frame, state.weights)
+        rss = float(r @ r) if np.all(np.isfinite(r)) else float("inf")
+        if rss < best_rss:
+            best, best_rss = x, rss
+    return best
 
 
 def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequence[Effect],
-           exact_cv: bool = False) -> Screen:
+           exact_cv: bool = False, progress: Callable[[str], None] | None = None,
+           label: str = "screening") -> Screen:
     """Score test on [J, g] (HAC/cluster) + Holm, held-out gain by fold, delta BIC."""
+    adapter = adapter.bound(ds)
     n_out = len(ds.outputs)
     allrows = np.arange(ds.n)
     out: list[Candidate] = []
@@ -257,7 +309,9 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
     Gs: dict[str, np.ndarray] = {}
     K = len(ds.folds)
     base_primary_cv = state.metrics[ds.primary].heldout_rmse
-    for eff in candidates:
+    for k_eff, eff in enumerate(candidates):
+        if progress is not None:
+            progress(f"{label} {k_eff + 1} of {len(candidates)}: {eff.name}")
         miss = missing_variables(eff, ds)
         if miss:
             out.append(Candidate(eff.name, float("nan"), float("nan"), float("nan"), float("nan"), 0,
@@ -277,7 +331,7 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
             out.append(Candidate(eff.name, float("nan"), float("nan"), float("nan"), float("nan"), 0,
                                  K, False, {}, "not-testable", float("nan"), reason=reason))
             continue
-        x_start = gauss_newton_start(state, comp1, G)
+        x_start = gauss_newton_start(state, comp1, G, ds)
         s1 = build_state(adapter, ds, comp1.effects, state.weights, x_start, exact_cv=exact_cv,
                          max_nfev=CANDIDATE_NFEV)
         states[eff.name] = s1
@@ -293,9 +347,11 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
         x_off = s1.fit.x.copy()
         x_off[cols] = comp1.x0[cols]
         p_off = comp1.predict(x_off, ds.frame)
-        dpred = np.concatenate([(s1.pred[o] - p_off[o]) * state.weights[o] for o in ds.outputs])
-        active = np.array([float(np.sqrt(np.mean(dpred[_stack_rows(te, ds.n, n_out)] ** 2))) > ACTIVE_RMS
-                           for _tr, te in ds.folds])
+        # Per sample, the change over all outputs (in noise units): averaging over the stacked
+        # outputs diluted a term acting on one output of three by sqrt(3) (dynamics inertia
+        # 0.1 kg m^2 moved T by 0.43 noise sd and counted in no fold).
+        dpred2 = sum(((s1.pred[o] - p_off[o]) * state.weights[o]) ** 2 for o in ds.outputs)
+        active = np.array([float(np.sqrt(np.mean(dpred2[te]))) > ACTIVE_RMS for _tr, te in ds.folds])
         rmse_change = float(s1.metrics[ds.primary].heldout_rmse / base_primary_cv - 1.0) \
             if base_primary_cv > 0 else float("nan")
         by_out = {o: float(s1.metrics[o].heldout_rmse / state.metrics[o].heldout_rmse - 1.0)
@@ -388,15 +444,20 @@ class Selection:
 
 def forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequence[Effect],
                    forced: Sequence[Effect] = (), max_steps: int = 3,
-                   exact_cv: bool = False) -> Selection:
+                   exact_cv: bool = False,
+                   progress: Callable[[str], None] | None = None) -> Selection:
     # One BLAS thread: the soil screen of benchmarks/diagnose.py took 10.9 s CPU and 48 s wall
     # instead of 4.2 s and 21 s (2 cores shared with other jobs).
     with single_thread():
-        return _forward_select(adapter, ds, registry_effects, forced, max_steps, exact_cv)
+        return _forward_select(adapter, ds, registry_effects, forced, max_steps, exact_cv, progress)
 
 
 def _forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequence[Effect],
-                    forced: Sequence[Effect], max_steps: int, exact_cv: bool) -> Selection:
+                    forced: Sequence[Effect], max_steps: int, exact_cv: bool,
+                    progress: Callable[[str], None] | None = None) -> Selection:
+    adapter = adapter.bound(ds)
+    if progress is not None:
+        progress(f"baseline fit on {ds.n} samples")
     weights, first = output_weights(adapter, ds)
     base = build_state(adapter, ds, [], weights, first.x, exact_cv=exact_cv)
     current = base
@@ -406,7 +467,7 @@ def _forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequen
         G = jacobian_fd(comp, null_start(base, comp), ds, np.arange(ds.n), weights,
                         list(range(base.comp.x0.size, comp.x0.size)))
         forced_state = build_state(adapter, ds, list(forced), weights,
-                                   gauss_newton_start(base, comp, G), exact_cv=exact_cv)
+                                   gauss_newton_start(base, comp, G, ds), exact_cv=exact_cv)
         current = forced_state
     taken = {e.name for e in forced}
     steps: list[Screen] = []
@@ -415,7 +476,8 @@ def _forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequen
         remaining = [e for e in registry_effects if e.name not in taken]
         if not remaining:
             break
-        scr = screen(adapter, ds, current, remaining, exact_cv=exact_cv)
+        scr = screen(adapter, ds, current, remaining, exact_cv=exact_cv, progress=progress,
+                     label="screening" if not steps else "re-screening")
         steps.append(scr)
         passing = [c for c in scr.candidates if c.passes]
         if not passing:

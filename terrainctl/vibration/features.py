@@ -269,9 +269,6 @@ def run_speed(log: Log) -> float:
         v = float(np.nanmedian(u))
         if v > 0:
             return v
-    truth = log.meta.get("truth") or {}
-    if truth.get("speed_m_s"):
-        return float(truth["speed_m_s"])
     raise NotEnoughDataError(f"{log.label}: the robot does not move (no odom_speed/cmd_speed, wheel speeds zero): "
                              "no spatial frequency")
 
