@@ -2,6 +2,7 @@
 
 Goal: < 10 s on the project machine (2 cores, shared). Prints the figures; not a timed test.
 Run: /work/venv/bin/python benchmarks/diagnose.py [--bootstrap B]
+     /work/venv/bin/python benchmarks/diagnose.py --terms   (term proposal only)
 """
 
 from __future__ import annotations
@@ -54,5 +55,30 @@ def main() -> None:
     _ = np
 
 
+def term_proposal() -> None:
+    """Term proposal on 10 000 testbed samples with an off-registry battery sag (goal < 10 s on
+    one core): the library pre-screen, the engine's screen of the finalists, the joint refit."""
+    from terrainctl.diagnose.adapters import SoilAdapter
+    from terrainctl.diagnose.effects import builtin_registry
+    from terrainctl.diagnose.engine import forward_select
+    from terrainctl.diagnose.terms import propose_terms
+    from terrainctl.simulate.testbed import simulate_testbed
+
+    log, _ = simulate_testbed(seed=1, effects=[("battery-sag", {})], duration=125.0)
+    ad = SoilAdapter()
+    ds = ad.dataset([log])
+    sel = forward_select(ad, ds, builtin_registry().for_model("soil"), max_steps=1)
+    t0, c0 = time.perf_counter(), time.process_time()
+    prop = propose_terms(ad, ds, sel.final, unit="N")
+    n_screened = sum(len(s) for s in prop.steps)
+    print(f"soil: term proposal on {ds.n} samples ({prop.library_size} library terms, "
+          f"{len(prop.steps)} step(s), {n_screened} finalists through the screen): "
+          f"{time.perf_counter() - t0:.1f} s, {time.process_time() - c0:.1f} s CPU (goal < 10 s) "
+          f"-> {'; '.join(t.expression for t in prop.terms) or 'nothing'}")
+
+
 if __name__ == "__main__":
-    main()
+    if "--terms" in sys.argv:
+        term_proposal()
+    else:
+        main()

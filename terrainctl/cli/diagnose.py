@@ -74,6 +74,9 @@ def _print_human(d: dict) -> None:
         out.append(f"binned residuals off zero (autocorrelation-aware 95 % CI) vs: {', '.join(diag['binned_flagged'])}")
     for w in diag["warnings"][:6]:
         out.append(f"  warning: {w}")
+    if d.get("proposal"):
+        from ..diagnose.terms import proposal_lines
+        out.extend(proposal_lines(d["proposal"]))
     out.append("")
     out.append(d["message"])
     typer.echo("\n".join(out))
@@ -85,7 +88,9 @@ def diagnose_cmd(
     logs: Optional[list[Path]] = typer.Argument(None, help="Logs (CSV files sharing a run number form one run)."),
     model: str = typer.Option("soil", "--model", "-m", help="soil | drawbar | mcr"),
     with_: Optional[list[str]] = typer.Option(None, "--with", help="Add this effect and refit (repeatable)."),
-    effects_file: Optional[list[Path]] = typer.Option(None, "--effects-file", help="Python file defining EFFECTS = [Effect(...)] (repeatable)."),
+    effects_file: Optional[list[Path]] = typer.Option(None, "--effects-file", help="Python file defining EFFECTS = [Effect(...)], or a TOML file of expression effects (repeatable)."),
+    with_term: Optional[list[str]] = typer.Option(None, "--with-term", help="Add a term written as an expression, e.g. 'DP -= a*(battery_voltage - 24)*W', and refit (repeatable)."),
+    propose: bool = typer.Option(False, "--propose", help="Propose terms from a library of the log's channels (also runs when structure remains)."),
     json_out: bool = JSON_OPT,
     plot: Optional[Path] = typer.Option(None, "--plot", help="Write figures (PNG) into this folder."),
     bootstrap: int = typer.Option(0, "--bootstrap", help="Block-bootstrap max-|t| over the registry with B replicates (slow)."),
@@ -119,6 +124,9 @@ def diagnose_cmd(
         return
     if not logs:
         raise UsageError("give at least one log (or --selftest)")
+    from ..diagnose.expr import parse_term
+    for text in with_term or []:
+        parse_term(text)   # syntax errors before the logs are loaded
     from ..diagnose import diagnose
     from ..io import load_runs
     runs = load_runs(logs, profile, msg_dir)
@@ -128,7 +136,8 @@ def diagnose_cmd(
         if torque_constant is not None:
             kw.update(torque_constant=torque_constant, current_offset=current_offset)
     res = diagnose(runs, model, with_=list(with_ or []), effects_files=files, bootstrap=bootstrap,
-                   seed=seed, max_steps=max_steps, exact_cv=exact_cv, **kw)
+                   seed=seed, max_steps=max_steps, exact_cv=exact_cv,
+                   with_terms=list(with_term or []), propose=propose, **kw)
     d = res.to_dict()
     if plot is not None:
         from ..diagnose.plots import write_plots
@@ -145,7 +154,7 @@ def diagnose_cmd(
 @handle_errors
 def effects_cmd(
     model: Optional[str] = typer.Option(None, "--model", "-m", help="soil | drawbar | mcr (default: all)"),
-    effects_file: Optional[list[Path]] = typer.Option(None, "--effects-file", help="Also list the effects of this file."),
+    effects_file: Optional[list[Path]] = typer.Option(None, "--effects-file", help="Also list the effects of this file (Python or TOML)."),
     json_out: bool = JSON_OPT,
 ) -> None:
     """List the effect registry with equations, parameters and the data columns terms can use."""

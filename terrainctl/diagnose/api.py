@@ -63,6 +63,7 @@ class DiagnoseResult:
     dataset: Dataset = field(repr=False, default=None)  # type: ignore[assignment]
     selection: Selection = field(repr=False, default=None)  # type: ignore[assignment]
     adapter: ModelAdapter = field(repr=False, default=None)  # type: ignore[assignment]
+    proposal: Any = None          # terms.Proposal when the term proposal ran
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -81,6 +82,8 @@ class DiagnoseResult:
             "diagnostics": self.views_before.to_dict(),
             "diagnostics_after": self.views_after.to_dict() if self.views_after else None,
             "data": self.data,
+            "proposed_terms": [t.to_dict() for t in self.proposal.terms] if self.proposal else [],
+            "proposal": self.proposal.to_dict() if self.proposal else None,
         }
 
 
@@ -153,18 +156,29 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
              effects_files: Sequence[str | Path] = (), bootstrap: int = 0, seed: int = 0,
              max_steps: int = 3, exact_cv: bool = False, adapter: ModelAdapter | None = None,
              registry: Registry | None = None, dataset: Dataset | None = None,
+             with_terms: Sequence[str] = (), propose: bool = False,
              **adapter_kw: Any) -> DiagnoseResult:
-    """Run the whole loop on loaded runs (``Log`` objects) for one model."""
+    """Run the whole loop on loaded runs (``Log`` objects) for one model.
+
+    with_terms: expressions added like --with effects (``--with-term``); propose: run the term
+    proposal (it also runs when structure remains that no registered effect explains)."""
     adapter = adapter or get_adapter(model, **adapter_kw)
     registry = registry or make_registry(model, effects_files)
     ds = dataset or adapter.dataset(list(logs))
-    effects = registry.for_model(model)
+    from .terms import rescale, term_effect
+    effects = [rescale(e, ds) for e in registry.for_model(model)]
     forced: list[Effect] = []
     for name in with_:
-        e = registry.get(model, name)
+        e = next(f for f in effects if f.name == registry.get(model, name).name)
         if e.name in {f.name for f in forced}:
             raise UsageError(f"--with {name} given twice")
         forced.append(e)
+    for text in with_terms:
+        e = term_effect(text, adapter, ds)
+        if e.name in {f.name for f in forced}:
+            raise UsageError(f"--with-term {text!r} given twice")
+        forced.append(e)
+    with_ = [f.name for f in forced]
     sel = forward_select(adapter, ds, effects, forced, max_steps=max_steps, exact_cv=exact_cv)
     if bootstrap and sel.steps:
         before = sel.forced or sel.base
@@ -191,6 +205,19 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
     after_sum = summary(sel.forced, ds) if sel.forced is not None else None
     unit = UNITS.get(ds.primary, "")
     msg = verdict_message(verdict, effect, cands, rs, list(with_), base_sum, after_sum, unit, ds.primary)
+    proposal = None
+    if propose or rs.present:
+        from .terms import propose_terms
+        proposal = propose_terms(adapter, ds, sel.final, exact_cv=exact_cv, unit=unit)
+        if proposal.terms and verdict == "no-missing-effect":
+            # A library term that passes the gates is structure no registered effect explains,
+            # whatever the (weak) black box said.
+            verdict = "unexplained-structure"
+            msg = (f"no missing effect found in the registry, but structure remains that no "
+                   f"registered effect explains (black-box r2_cv {rs.r2_cv:.2f}): "
+                   + proposal.message())
+        else:
+            msg += "; " + proposal.message()
     if model == "drawbar":
         msg += " (drawbar form: terms may stand in for the form's approximation; use --model soil for physics)"
     vb = residual_views(adapter, ds, primary_residual(sel.base, ds), sel.base.names, sel.base.cov,
@@ -212,7 +239,7 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
             else "time blocks with gaps"}
     return DiagnoseResult(model, verdict, effect, cands, base_sum, list(with_), after_sum, rs, msg,
                           list(sel.selected), [s.candidates for s in sel.steps], vb, va, shifts,
-                          data, ds, sel, adapter)
+                          data, ds, sel, adapter, proposal)
 
 
 def list_effects(model: str | None = None, effects_files: Sequence[str | Path] = ()) -> list[Effect]:

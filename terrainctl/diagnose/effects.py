@@ -179,6 +179,9 @@ def load_effects_file(path: str | Path, registry: Registry) -> list[Effect]:
     p = Path(path)
     if not p.is_file():
         raise InputError(f"{p}: effects file not found")
+    if p.suffix.lower() == ".toml":
+        from .termfile import load_term_file   # expressions, no Python (docs/diagnose.md)
+        return load_term_file(p, registry)
     mod_name = f"terrainctl_user_effects_{abs(hash(str(p.resolve())))}"
     spec = importlib.util.spec_from_file_location(mod_name, p)
     if spec is None or spec.loader is None:

@@ -248,8 +248,11 @@ def gauss_newton_start(state: State, comp1: Composite, G: np.ndarray) -> np.ndar
 
 
 def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequence[Effect],
-           exact_cv: bool = False) -> Screen:
-    """Score test on [J, g] (HAC/cluster) + Holm, held-out gain by fold, delta BIC."""
+           exact_cv: bool = False, n_tests: int | None = None) -> Screen:
+    """Score test on [J, g] (HAC/cluster) + Holm, held-out gain by fold, delta BIC.
+
+    n_tests: size of the family Holm corrects for when ``candidates`` are the smallest-p
+    members of a larger one (term proposal screens the best few of its library)."""
     n_out = len(ds.outputs)
     allrows = np.arange(ds.n)
     out: list[Candidate] = []
@@ -304,7 +307,7 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
                              s1.effect_params(eff), st.kind, rmse_change, t_stat=st.t,
                              rmse_change_by_output=by_out, folds_active=int(active.sum()),
                              folds_improved_active=int(np.sum(improved_mask & active))))
-    padj = holm([c.p_raw for c in out])
+    padj = holm([c.p_raw for c in out], m=n_tests)
     for c, p in zip(out, padj):
         c.p_adj = float(p)
         if c.test_kind == "not-testable":

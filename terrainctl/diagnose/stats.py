@@ -173,13 +173,15 @@ def _quad(s: np.ndarray, M: np.ndarray) -> float:
     return float(s @ Minv @ s)
 
 
-def holm(p: list[float]) -> list[float]:
-    """Holm step-down adjusted p-values (NaN entries stay NaN and do not count)."""
+def holm(p: list[float], m: int | None = None) -> list[float]:
+    """Holm step-down adjusted p-values (NaN entries stay NaN and do not count).
+
+    m: size of the whole family when p holds only its smallest members (at least len(p))."""
     arr = np.asarray(p, float)
     out = np.full(arr.shape, np.nan)
     ok = np.nonzero(np.isfinite(arr))[0]
-    m = ok.size
-    if m == 0:
+    m = max(ok.size, int(m or 0))
+    if ok.size == 0:
         return out.tolist()
     order = ok[np.argsort(arr[ok])]
     running = 0.0

@@ -115,6 +115,9 @@ def _model_subsection(runs: list[Log], model: str, opts: Any) -> Section:
                                  "folds improved", "accepted", "reason"], crow,
                                 caption="Candidate effects screened conditional on the base model "
                                         "(HAC score test, leave-one-run-out gain, delta BIC)."))
+    prop_table = _proposal_table(d0, unit)
+    if prop_table is not None:
+        sub.tables.append(prop_table)
     if d["parameter_shifts"]:
         prow = [[p["name"], _f(p["before"], ".4g"), _ci(p["before_ci"]), _f(p["after"], ".4g"),
                  _ci(p["after_ci"])] for p in d["parameter_shifts"]]
@@ -140,6 +143,26 @@ def _model_subsection(runs: list[Log], model: str, opts: Any) -> Section:
     if binned is not None:
         sub.figures.append(binned)
     return sub
+
+
+def _proposal_table(d: dict, unit: str) -> Table | None:
+    """Proposed terms (diagnose's term proposal) in the shape of the effects table."""
+    prop = d.get("proposal")
+    if not prop or not prop.get("terms"):
+        return None
+    rows = []
+    for t in prop["terms"]:
+        (pn, pv), = t["params"].items()
+        rows.append([t["equation"], f"{pn} = {_f(pv['value'], '.4g')} {_ci(pv['ci'])} {pv['unit']}",
+                     _f(100 * t["heldout_gain"], "+.1f"), _f(t["p_adj"]), _f(t["delta_bic"], ".1f"),
+                     f"{t['folds_improved_active']}/{t['folds_active']}"])
+    return Table(["proposed term", "coefficient [95 % CI]", "held-out gain (%)", "p (Holm)",
+                  "delta BIC", "folds improved"], rows,
+                 caption=f"Terms proposed from a library of {prop['library_size']} candidates built "
+                         "from the log's channels, through the same gates as the effects; held-out "
+                         f"{prop['output']} RMSE {_f(prop['heldout_rmse_before'], '.4g')} -> "
+                         f"{_f(prop['heldout_rmse_after'], '.4g')} {unit} with them. Keep one with "
+                         "diagnose --with-term.")
 
 
 def _ci(pair: Any) -> str:

@@ -119,6 +119,9 @@ EFFECTS: dict[str, dict[str, float | None]] = {
     "speed-dependence": {"exponent": 0.3, "v_ref": None},
     "viscous": {"c": 0.6},
     "temperature-torque": {"alpha": 0.004, "start": 60.0, "t_ref": 25.0},
+    # Off-registry (term-proposal tests): the current sensor's offset drifts with temperature,
+    # I_logged = I + b (Theta - t_ref), b in A/K; start is the motor temperature at t = 0.
+    "temperature-offset": {"b": 0.01, "start": 60.0, "t_ref": 25.0},
     "dynamics": {"inertia": 0.08},
     "gyro-bias": {"bias": 0.01, "drift": 2e-4},
     "noise": {"scale": 2.0},
@@ -463,7 +466,8 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
 
     # motor temperature (first-order thermal model) and the temperature-torque effect
     t_amb = 25.0
-    t_start = eff["temperature-torque"]["start"] if "temperature-torque" in eff else t_amb
+    t_start = next((eff[k]["start"] for k in ("temperature-torque", "temperature-offset")
+                    if k in eff), t_amb)
     power = 2.0 * rp.motor_r * current ** 2
     a_th = np.exp(-dt / rp.thermal_tau_s)
     temp = signal.lfilter([1 - a_th], [1, -a_th], t_amb + rp.thermal_r * power,
@@ -477,6 +481,10 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
     asym = rp.side_asymmetry * np.tanh(w / 0.05)
     cur_l_true = current * (1.0 - asym)
     cur_r_true = current * (1.0 + asym)
+    if "temperature-offset" in eff:
+        p = eff["temperature-offset"]
+        cur_l_true = cur_l_true + p["b"] * (temp - p["t_ref"])
+        cur_r_true = cur_r_true + p["b"] * (temp - p["t_ref"])
 
     # 4. encoders: w_odo misses the skid (s > 0) or overshoots on slip (s < 0)
     s_ratio = tp.slip_ratio(f_cmd)

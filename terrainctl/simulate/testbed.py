@@ -53,6 +53,10 @@ EFFECT_DEFAULTS: dict[str, dict[str, float]] = {
     "temperature-torque": {"alpha": -0.0011, "theta0": 25.0},
     "rate-shear": {"beta": 0.05, "v_ref": 0.01},
     "dynamics": {"inertia": 0.05, "viscous": 0.0},
+    # Off-registry effects (no diagnose effect models them; term proposal must find them).
+    # battery-sag logs battery_voltage and adds a (V_batt - v_ref) W to DP (a = 0: channel only).
+    "battery-sag": {"a": 0.01, "v_ref": 24.0},
+    "slip-drag": {"c": 150.0},              # DP -= c v_s^2, v_s = r w i (N s^2/m^2)
 }
 
 
@@ -115,6 +119,20 @@ def _lag(x: np.ndarray, dt: float, tau: float) -> np.ndarray:
     for k in range(1, x.size):
         y[k] = a * y[k - 1] + (1 - a) * x[k]
     return y
+
+
+def _battery_voltage(rng: np.random.Generator, plans: Sequence[RunPlan], t: np.ndarray,
+                     current: np.ndarray) -> np.ndarray:
+    """A 24 V pack: each run starts at its own charge (order unrelated to load), discharges
+    0.6 V over the run and sags 0.15 ohm x the drive current."""
+    levels = rng.permutation(np.linspace(25.6, 23.2, len(plans)))
+    out = np.empty(t.size)
+    pos = 0
+    for p, v0 in zip(plans, levels):
+        u = np.linspace(0.0, 1.0, p.n)
+        out[pos:pos + p.n] = v0 - 0.6 * u - 0.15 * current[pos:pos + p.n]
+        pos += p.n
+    return out
 
 
 def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEFAULT_LOADS,
@@ -216,6 +234,13 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
                                     drive["c_thermal"], drive["ambient"])
         current = fx.motor_current(T_shaft, temp, drive["kt"], drive["i0"], alpha, theta0)
 
+    battery = None
+    if "battery-sag" in eff:
+        battery = _battery_voltage(np.random.default_rng([int(seed), 15]), plans, t, current)
+        DP_true = DP_true + eff["battery-sag"]["a"] * (battery - eff["battery-sag"]["v_ref"]) * W
+    if "slip-drag" in eff:
+        DP_true = DP_true - eff["slip-drag"]["c"] * fx.slip_velocity(r, omega, slip) ** 2
+
     def noisy(name: str, x: np.ndarray) -> np.ndarray:
         return x + ar1_noise(rng, x.size, sd[name], rho)
 
@@ -229,6 +254,10 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
     log.add("motor_current", t, noisy("motor_current", current))
     log.add("motor_temperature", t, noisy("motor_temperature", temp))
     log.add("run", t, run)
+    if battery is not None:
+        # Own noise stream: the other channels stay as they are without the effect.
+        log.add("battery_voltage", t, battery + np.random.default_rng([int(seed), 16]).normal(
+            0.0, 0.01, t.size), unit="V")
 
     truth: dict[str, Any] = {
         "scenario": "testbed",
