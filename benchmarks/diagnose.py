@@ -70,9 +70,10 @@ def term_proposal() -> None:
     sel = forward_select(ad, ds, builtin_registry().for_model("soil"), max_steps=1)
     t0, c0 = time.perf_counter(), time.process_time()
     prop = propose_terms(ad, ds, sel.final, unit="N")
-    n_screened = sum(len(s) for s in prop.steps)
-    print(f"soil: term proposal on {ds.n} samples ({prop.library_size} library terms, "
-          f"{len(prop.steps)} step(s), {n_screened} finalists through the screen): "
+    n_screened = sum(1 for s in prop.steps for r in s if np.isfinite(r["heldout_gain"]))
+    print(f"soil: term proposal on {ds.n} samples ({prop.library_size} library terms "
+          f"score-tested per step, {len(prop.steps)} step(s), {n_screened} fitted and "
+          f"cross-validated by the screen): "
           f"{time.perf_counter() - t0:.1f} s, {time.process_time() - c0:.1f} s CPU (goal < 10 s) "
           f"-> {'; '.join(t.expression for t in prop.terms) or 'nothing'}")
 

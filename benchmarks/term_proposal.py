@@ -83,7 +83,22 @@ def replicate(case: str, seed: int) -> dict:
         cut_true = base - tr["after"]["heldout_rmse"]
         cut_prop = base - prop["heldout_rmse_after"]
         row["cut_ratio"] = cut_prop / cut_true if cut_true > 0 else float("nan")
+        row["heldout_true_term"] = tr["after"]["heldout_rmse"]
+        row.update(alone(logs, model, row))
     return row
+
+
+def alone(logs: list, model: str, row: dict) -> dict:
+    """The proposed terms on their own (--with-term, no registry effect beside them): their
+    held-out cut against the true term's, both from the same baseline."""
+    from terrainctl.diagnose import diagnose
+    if not row["proposed"]:
+        return {"cut_ratio_alone": 0.0}
+    d = diagnose(logs, model, max_steps=1, with_terms=row["proposed"]).to_dict()
+    cut_true = row["heldout_base"] - row["heldout_true_term"]
+    cut = row["heldout_base"] - d["after"]["heldout_rmse"]
+    return {"heldout_proposed_alone": d["after"]["heldout_rmse"],
+            "cut_ratio_alone": cut / cut_true if cut_true > 0 else float("nan")}
 
 
 def wilson(k: int, n: int) -> tuple[float, float]:
@@ -119,10 +134,15 @@ def summary(rows: list[dict]) -> list[str]:
         ratios = [r["cut_ratio"] for r in rs if math.isfinite(r["cut_ratio"])]
         k80 = sum(x >= 0.8 for x in ratios)
         rlo, rhi = wilson(k80, len(ratios))
+        solo = [r["cut_ratio_alone"] for r in rs if math.isfinite(r.get("cut_ratio_alone", math.nan))]
+        s80 = sum(x >= 0.8 for x in solo)
+        slo, shi = wilson(s80, len(solo))
         out.append(f"{case}: right channels in {k}/{n} ({100 * k / n:.0f} %, CI {100 * lo:.0f}-"
                    f"{100 * hi:.0f} %); cut >= 80 % of the true term's in {k80}/{len(ratios)} "
                    f"(CI {100 * rlo:.0f}-{100 * rhi:.0f} %), median ratio "
-                   f"{np.median(ratios):.2f}; --with-term CI covers the truth in {kc}/{n} "
+                   f"{np.median(ratios):.2f}; proposed term(s) alone >= 80 % in {s80}/{len(solo)} "
+                   f"(CI {100 * slo:.0f}-{100 * shi:.0f} %, median "
+                   f"{np.median(solo) if solo else float('nan'):.2f}); --with-term CI covers the truth in {kc}/{n} "
                    f"({100 * kc / n:.0f} %, CI {100 * clo:.0f}-{100 * chi:.0f} %)")
     cpu = [r["cpu_s"] for r in rows]
     out.append(f"diagnose --propose CPU per replicate: median {np.median(cpu):.1f} s, max {max(cpu):.1f} s")
@@ -134,8 +154,21 @@ def main() -> None:
     ap.add_argument("--replicates", type=int, default=20)
     ap.add_argument("--case", action="append", choices=list(CASES))
     ap.add_argument("--seed0", type=int, default=500)
+    ap.add_argument("--alone-from", help="JSON lines of an earlier run: add the proposed terms' "
+                                         "own cut (cut_ratio_alone) and summarise")
     a = ap.parse_args()
     rows = []
+    if a.alone_from:
+        import pathlib
+        for line in pathlib.Path(a.alone_from).read_text().splitlines():
+            if line.startswith("{"):
+                row = json.loads(line)
+                if CASES[row["case"]][1] is not None and "cut_ratio_alone" not in row:
+                    row.update(alone(case_logs(row["case"], row["seed"]), CASES[row["case"]][0], row))
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+        print("\n".join(summary(rows)), flush=True)
+        return
     for case in a.case or list(CASES):
         for r in range(a.replicates):
             row = replicate(case, a.seed0 + r)

@@ -7,7 +7,7 @@
 # logs with fixed seeds, so the printed numbers and the figures come out the same every time.
 # Writes OUT_DIR (default: diagnose_example/) with one .txt (human output) or .json per step and
 # a folder of figures per diagnosed step; --update-docs also copies the figures the page shows to
-# docs/img/diagnose_*.png. About 4 minutes on 2 cores.
+# docs/img/diagnose_*.png. About 5 minutes on 2 cores.
 set -euo pipefail
 
 cd "$(dirname "$0")/../.."
@@ -78,6 +78,22 @@ run battery_diagnose.txt diagnose "$OUT"/battery/battery_*.csv --model mcr
 run battery_effects.txt effects --model mcr --effects-file "$EFF"
 run battery_with_file.txt diagnose "$OUT"/battery/battery_*.csv --model mcr --effects-file "$EFF"
 run battery_with_sag.txt diagnose "$OUT"/battery/battery_*.csv --model mcr --effects-file "$EFF" --with battery-sag
+
+# 5. Effects as expressions: term proposal, --with-term, a TOML effects file (off-registry
+#    battery sag of the drawbar pull, proportional to the load)
+TB="$OUT/battery_tb.csv"
+"$TERRAINCTL" simulate testbed --soil sandy_loam --duration 15 --effect battery-sag --seed 7 \
+  -o "$TB" 2>/dev/null
+run terms_diagnose.txt diagnose "$TB" --model soil
+run terms_propose.txt diagnose "$TB" --model soil --propose
+run terms_propose.json diagnose "$TB" --model soil --propose --json
+run terms_with_proposed.txt diagnose "$TB" --model soil --with-term 'DP += a1*(smooth(battery_voltage) - 23.93)*W'
+run terms_with_true.txt diagnose "$TB" --model soil --with-term 'DP -= a*(battery_voltage - 24)*W'
+run terms_effects.txt effects --model soil --effects-file docs/examples/battery_sag_terms.toml
+for bad in 'DP -= a*(battery_voltage - 24)*W + __import__("os")' 'DP -= a*(batery_voltage - 24)*W'; do
+  echo "\$ terrainctl diagnose $TB --with-term '$bad'" >&2
+  "$TERRAINCTL" diagnose "$TB" --with-term "$bad" 2>> "$OUT/terms_errors.txt" && exit 1 || true
+done
 
 if [ "$UPDATE_DOCS" = 1 ]; then
   cp "$OUT/step1/overlay.png"            docs/img/diagnose_overlay.png

@@ -203,7 +203,7 @@ def _norm(d: Mapping[str, float]) -> Unit:
     return tuple(sorted((k, float(v)) for k, v in d.items() if abs(v) > 1e-9))
 
 
-def _mul(a: Unit, b: Unit, sign: float = 1.0) -> Unit:
+def unit_product(a: Unit, b: Unit, sign: float = 1.0) -> Unit:
     d = dict(a)
     for k, v in b:
         d[k] = d.get(k, 0.0) + sign * v
@@ -235,10 +235,10 @@ def format_unit(u: Unit | None) -> str:
 FREE, NUMBER, UNKNOWN = ("free",), ("number",), ("unknown",)
 
 
-def _units(text: str, node: ast.expr, offset: int, unit_of: Mapping[str, Unit | None],
+def infer_units(text: str, node: ast.expr, offset: int, unit_of: Mapping[str, Unit | None],
            params: set[str]) -> tuple:
     col = offset + getattr(node, "col_offset", 0) + 1
-    rec = lambda n: _units(text, n, offset, unit_of, params)  # noqa: E731
+    rec = lambda n: infer_units(text, n, offset, unit_of, params)  # noqa: E731
     if isinstance(node, ast.Constant):
         return NUMBER
     if isinstance(node, ast.Name):
@@ -257,7 +257,7 @@ def _units(text: str, node: ast.expr, offset: int, unit_of: Mapping[str, Unit | 
         if fn == "smooth":
             return a
         if fn == "ddt":
-            return ("known", _mul(a[1], (("s", 1.0),), -1)) if a[0] == "known" else a
+            return ("known", unit_product(a[1], (("s", 1.0),), -1)) if a[0] == "known" else a
         if fn in DIMENSIONLESS_ARG:
             if a[0] == "known" and a[1]:
                 raise _fail(text, col, f"{fn}() needs a dimensionless argument, got "
@@ -281,7 +281,7 @@ def _units(text: str, node: ast.expr, offset: int, unit_of: Mapping[str, Unit | 
         ru = right[1] if right[0] == "known" else ()
         if left == NUMBER and right == NUMBER:
             return NUMBER
-        return ("known", _mul(lu, ru, sign))
+        return ("known", unit_product(lu, ru, sign))
     # power
     expo = _constant_value(node.right)
     if expo is None:
@@ -394,7 +394,7 @@ def bind(spec: TermSpec, columns: Sequence[str], outputs: Sequence[str], primary
     for m in models:
         o = m[:-len(MODEL_SUFFIX)]
         unit_of[m] = parse_unit(column_units[o]) if o in column_units else None
-    kind = _units(text, spec.tree, spec.offset, unit_of, set(params))
+    kind = infer_units(text, spec.tree, spec.offset, unit_of, set(params))
     out_unit = parse_unit(column_units.get(output, "")) if output in column_units else None
     unit = kind[1] if kind[0] == "known" else (() if kind == NUMBER else None)
     if kind[0] == "known" and out_unit is not None:

@@ -23,8 +23,9 @@ from ..errors import InputError, UsageError
 from ..threads import single_thread
 from .effects import Effect
 from .engine import ALPHA, Candidate, State, screen
-from .expr import (BoundTerm, Unit, bind, format_unit, parse_term, parse_unit, render_number,
-                   _mul)
+from .expr import (BoundTerm, Unit, bind, format_unit, infer_units, parse_term, parse_unit,
+                   render_number)
+from .expr import unit_product as _mul
 from .model import Dataset, ModelAdapter
 from .stats import holm, score_test
 
@@ -72,7 +73,6 @@ def param_unit(bound: BoundTerm, pname: str, out_unit: Unit | None) -> str:
     """Unit of a parameter that is a plain factor of an additive term (else '')."""
     import ast
 
-    from .expr import _units
     if bound.spec.mode != "add" or out_unit is None or len(bound.params) != 1:
         return ""
     node = bound.spec.tree
@@ -95,7 +95,7 @@ def param_unit(bound: BoundTerm, pname: str, out_unit: Unit | None) -> str:
         unit_of[m] = parse_unit(COLUMN_UNITS.get(o, ""))
     unit_of[pname] = ()
     try:
-        kind = _units(bound.spec.text, node, bound.spec.offset, unit_of, set())
+        kind = infer_units(bound.spec.text, node, bound.spec.offset, unit_of, set())
     except UsageError:
         return ""
     if kind[0] != "known":
@@ -217,7 +217,7 @@ def build_library(adapter: ModelAdapter, ds: Dataset) -> list[LibraryTerm]:
                                    prod(ux, parse_unit(units[load]))))
         lib.append(LibraryTerm(f"{d}*{out_name}_model", f"{deq} {out_name}_model", (x,),
                                prod(ux, parse_unit(units.get(out_name, "")))))
-        if x in RAW_RATES:
+        if x in RAW_RATES and f"d{x}_dt" not in ds.frame.columns:   # soil has domega_dt
             lib.append(LibraryTerm(f"ddt({x})", f"d{x}/dt", (x,),
                                    None if ux is None else _mul(ux, (("s", 1.0),), -1)))
     return lib

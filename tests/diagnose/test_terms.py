@@ -175,3 +175,11 @@ def test_report_table_of_proposed_terms():
     assert t.rows[0][0].startswith("DP += a1") and "1/V" in t.rows[0][1] and t.rows[0][2] == "+80.0"
     assert "0.9 -> 0.4 N" in t.caption
     assert _proposal_table({"proposal": None}, "N") is None
+
+
+def test_docs_example_toml_loads():
+    from pathlib import Path
+    f = Path(__file__).resolve().parents[2] / "docs" / "examples" / "battery_sag_terms.toml"
+    effs = load_effects_file(f, Registry())
+    assert [e.name for e in effs] == ["battery-dp", "slip-drag"]
+    assert effs[1].mode == "add" and effs[1].parameters["c"][3] == "N*s^2/m^2"
