@@ -76,6 +76,12 @@ def term_proposal() -> None:
           f"cross-validated by the screen): "
           f"{time.perf_counter() - t0:.1f} s, {time.process_time() - c0:.1f} s CPU (goal < 10 s) "
           f"-> {'; '.join(t.expression for t in prop.terms) or 'nothing'}")
+    from terrainctl.diagnose import diagnose
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = diagnose([log], "soil", max_steps=1, propose=True)
+    print(f"soil: diagnose --propose on {res.data['n_samples']} samples (screen, black box, views, "
+          f"proposal): {time.perf_counter() - t0:.1f} s, {time.process_time() - c0:.1f} s CPU "
+          f"-> {res.verdict}, {len(res.proposal.terms)} term(s)")
 
 
 if __name__ == "__main__":

@@ -30,7 +30,8 @@ from .model import Dataset, ModelAdapter
 from .stats import holm, score_test
 
 MAX_TERMS = 3
-FINALISTS = 6          # library terms with the smallest score-test p per step go through the full screen
+FINALISTS = 8          # library terms with the smallest score-test p per step go through the full screen
+PER_CHANNEL = 2        # ... at most this many of them built on the same channel
 SCALE_SHARE = 0.1      # a parameter's optimizer scale moves its output by 0.1 sd
 # Units of the sample-table columns (docs/diagnose.md, "Columns of the sample table").
 COLUMN_UNITS = {"t": "s", "time_in_run": "s", "W": "N", "T": "N*m", "DP": "N", "z": "m",
@@ -308,6 +309,22 @@ def _prescreen(ds: Dataset, state: State, effects: Sequence[Effect]) -> list[flo
     return out
 
 
+def _finalists(finite: list[int], pvals: list[float], library: list[LibraryTerm]) -> list[int]:
+    """The FINALISTS smallest-p library terms, at most PER_CHANNEL of them per channel: the
+    variants of one proxy (x, x^2, x W of a channel that drifts with the runs) must not crowd
+    the term that carries the structure out of the screen."""
+    taken: list[int] = []
+    count: dict[str, int] = {}
+    for i in sorted(finite, key=lambda i: pvals[i]):
+        key = library[i].channels[0]
+        if count.get(key, 0) < PER_CHANNEL:
+            taken.append(i)
+            count[key] = count.get(key, 0) + 1
+        if len(taken) == FINALISTS:
+            break
+    return taken
+
+
 def _propose(adapter: ModelAdapter, ds: Dataset, state: State, exact_cv: bool, max_terms: int,
              unit: str) -> Proposal:
     library = build_library(adapter, ds)
@@ -326,7 +343,7 @@ def _propose(adapter: ModelAdapter, ds: Dataset, state: State, exact_cv: bool, m
         n_tests = len(finite)
         padj = holm([pvals[i] for i in finite])
         adj = dict(zip(finite, padj))
-        order = sorted(finite, key=lambda i: pvals[i])[:FINALISTS]
+        order = _finalists(finite, pvals, remaining)
         # The screen's own score test gives these same p-values (a library term is linear in
         # its coefficient): a finalist that fails it here cannot pass there, so only the
         # others are fitted and cross-validated.
@@ -368,8 +385,10 @@ def _propose(adapter: ModelAdapter, ds: Dataset, state: State, exact_cv: bool, m
 def proposal_lines(prop: Mapping[str, Any]) -> list[str]:
     """Human lines for the CLI (from Proposal.to_dict())."""
     out = [f"term proposal for {prop['output']}: library of {prop['library_size']} candidates "
-           f"from the log's channels, the {FINALISTS} with the smallest score-test p per step screened "
+           f"from the log's channels, the {FINALISTS} with the smallest score-test p per step "
+           f"(at most {PER_CHANNEL} per channel) screened "
            "(Holm over the whole library, same gates as effects):"]
+
     def num(x: float, spec: str) -> str:
         return format(x, spec) if x is not None and math.isfinite(x) else "-"
 

@@ -183,3 +183,46 @@ def test_docs_example_toml_loads():
     effs = load_effects_file(f, Registry())
     assert [e.name for e in effs] == ["battery-dp", "slip-drag"]
     assert effs[1].mode == "add" and effs[1].parameters["c"][3] == "N*s^2/m^2"
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from terrainctl.errors import TerrainctlError  # noqa: E402
+
+_VALUES = st.one_of(st.none(), st.booleans(), st.integers(-5, 5),
+                    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=30),
+                    st.sampled_from(["soil", "mcr", "DP += a*W", "a", "1/V", "DP *= 1 + a*slip"]))
+_PARAM = st.dictionaries(st.sampled_from(["start", "lower", "upper", "unit", "scale", "x"]),
+                         _VALUES, max_size=5)
+_ENTRY = st.dictionaries(
+    st.sampled_from(["name", "model", "expression", "description", "parameters", "output", "k"]),
+    st.one_of(_VALUES, st.dictionaries(st.sampled_from(["a", "b", "c"]), _PARAM, max_size=2)),
+    max_size=7)
+
+
+@settings(max_examples=100, deadline=None)
+@given(_ENTRY)
+def test_term_file_entries_are_accepted_or_refused_as_input_errors(entry):
+    from terrainctl.diagnose.termfile import _effect
+    try:
+        eff = _effect(entry, "f.toml: [[effect]] #1", "f.toml")
+    except InputError:
+        return
+    except TerrainctlError as exc:          # expression errors (exit 2) become exit 3 in the loader
+        assert exc.exit_code in (2, 4)
+        return
+    eff.validate()
+    assert set(eff.parameters) == set(entry["parameters"])
+
+
+@pytest.mark.slow
+def test_proposal_replicates_battery_and_null():
+    """A few replicates beyond benchmarks/term_proposal.py's seeds: the battery term is found
+    with its channel on every battery log, nothing on any null log (docs/diagnose.md)."""
+    for seed in range(900, 904):
+        log, _ = simulate_testbed(seed=seed, effects=[("battery-sag", {})], duration=15.0)
+        terms = diagnose([log], "soil", max_steps=1, propose=True).to_dict()["proposed_terms"]
+        assert terms and "battery_voltage" in terms[0]["channels"], seed
+        log, _ = simulate_testbed(seed=seed, effects=[("battery-sag", {"a": 0.0})], duration=15.0)
+        assert diagnose([log], "soil", max_steps=1, propose=True).to_dict()["proposed_terms"] == []
