@@ -226,3 +226,15 @@ def test_proposal_replicates_battery_and_null():
         assert terms and "battery_voltage" in terms[0]["channels"], seed
         log, _ = simulate_testbed(seed=seed, effects=[("battery-sag", {"a": 0.0})], duration=15.0)
         assert diagnose([log], "soil", max_steps=1, propose=True).to_dict()["proposed_terms"] == []
+
+
+def test_finalists_take_at_most_two_terms_per_channel():
+    from terrainctl.diagnose.terms import FINALISTS, PER_CHANNEL, LibraryTerm, _finalists
+    lib = [LibraryTerm(f"x{k}", f"x{k}", (ch,), ()) for k, ch in
+           enumerate(["temp", "temp", "temp", "W", "batt", "z", "batt", "v", "s", "o", "q", "r"])]
+    p = [1e-9 * (k + 1) for k in range(len(lib))]
+    got = _finalists(list(range(len(lib))), p, lib)
+    assert 2 not in got and 6 in got            # the third 'temp' variant gives way
+    assert len(got) == FINALISTS and PER_CHANNEL == 2
+    chans = [lib[i].channels[0] for i in got]
+    assert max(chans.count(c) for c in set(chans)) <= PER_CHANNEL
