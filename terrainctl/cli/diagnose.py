@@ -89,7 +89,7 @@ def diagnose_cmd(
     model: str = typer.Option("soil", "--model", "-m", help="soil | drawbar | mcr"),
     with_: Optional[list[str]] = typer.Option(None, "--with", help="Add this effect and refit (repeatable)."),
     effects_file: Optional[list[Path]] = typer.Option(None, "--effects-file", help="Python file defining EFFECTS = [Effect(...)], or a TOML file of expression effects (repeatable)."),
-    with_term: Optional[list[str]] = typer.Option(None, "--with-term", help="Add a term written as an expression, e.g. 'DP -= a*(battery_voltage - 24)*W', and refit (repeatable)."),
+    with_term: Optional[list[str]] = typer.Option(None, "--with-term", metavar="EXPR", help="Add a term written as an expression, e.g. 'DP -= a*(battery_voltage - 24)*W', and refit (repeatable)."),
     propose: bool = typer.Option(False, "--propose", help="Propose terms from a library of the log's channels (also runs when structure remains)."),
     json_out: bool = JSON_OPT,
     plot: Optional[Path] = typer.Option(None, "--plot", help="Write figures (PNG) into this folder."),
