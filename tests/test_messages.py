@@ -55,5 +55,5 @@ def test_selftest_text_names_no_effect_in_words():
     from terrainctl.diagnose.selftest import SelftestReport
     rep = SelftestReport("soil", 2, ["no-missing-effect"] * 2, {"dynamics": ["dynamics", None]}, 1.0, [])
     text = rep.text()
-    assert "(otherwise: no effect)" in text and "None" not in text
+    assert "otherwise named no effect" in text and "None" not in text
     json.dumps(rep.to_dict())

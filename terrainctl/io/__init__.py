@@ -32,11 +32,15 @@ METADATA_KEYS = ("geometry", "vehicle", "sensors", "drive", "notes")
 WRITE_FORMATS = ("csv", "mcap", "mcap-json", "bag", "ros2")
 
 
-def sidecar_path(log_path: str | Path) -> Path:
+def _beside(log_path: str | Path, suffix: str) -> Path:
     p = Path(log_path)
     if not p.name:  # "." or "..": a bag folder named by its path
         p = p.resolve()
-    return p.with_name(p.name + SIDECAR_SUFFIX)
+    return p.with_name(p.name + suffix)
+
+
+def sidecar_path(log_path: str | Path) -> Path:
+    return _beside(log_path, SIDECAR_SUFFIX)
 
 
 def read_sidecar(log_path: str | Path) -> dict | None:
@@ -50,8 +54,7 @@ def read_sidecar(log_path: str | Path) -> dict | None:
 
 
 def metadata_path(log_path: str | Path) -> Path:
-    p = Path(log_path)
-    return p.with_name(p.name + METADATA_SUFFIX)
+    return _beside(log_path, METADATA_SUFFIX)
 
 
 def read_metadata(log_path: str | Path) -> dict | None:

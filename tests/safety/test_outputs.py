@@ -54,7 +54,7 @@ def test_an_earlier_ros2_bag_is_replaced_only_with_force(tmp_path):
     res = run("simulate", "vfr", "-t", "grass", "-d", "4", "--seed", "1", "-f", "ros2", "-o", bag, "--force")
     assert res.exit_code == 0, res.stderr
     assert digest(bag) != first and (bag / "metadata.yaml").is_file()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag", "bag.truth.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag", "bag.meta.json", "bag.truth.json"]
 
 
 def test_export_onto_a_parquet_dataset_folder_is_refused(robot_csv, tmp_path):
