@@ -113,7 +113,7 @@ def _pid_alive(pid: int) -> bool:
 
 def remove_stale_temporaries(target: Path) -> list[Path]:
     """Remove this tool's temporaries for ``target`` whose process is gone (SIGKILL, power
-    loss). Only hidden folders named ``.NAME~tctmp-PID-XXXX`` are candidates."""
+    loss). Only hidden folders named ``.NAME~tctmp-PID-<8 random characters>`` are candidates."""
     head = "." + temp_stem(target.name) + _TMP_TAG
     removed = []
     try:
@@ -134,8 +134,8 @@ def remove_stale_temporaries(target: Path) -> list[Path]:
 
 
 def _legacy_stale(entry: os.DirEntry) -> bool:
-    """A temporary of earlier terrainctl versions (``.NAME.XXXXXXXX/part*``, no PID in its name):
-    stale when it holds only ``part*`` entries and nothing touched it for an hour."""
+    """A temporary of earlier terrainctl versions (``.NAME.<8 random characters>/part*``, no
+    PID in its name): stale when it holds only ``part*`` entries and nothing touched it for an hour."""
     import time
     try:
         names = os.listdir(entry.path)
