@@ -165,9 +165,11 @@ class Db3Reader:
 
 
 def _sqlite_errors() -> tuple[type[BaseException], ...]:
-    """What rosbags' sqlite3 backend (apsw) raises on a damaged database."""
+    """What rosbags' sqlite3 backend (apsw) raises on a damaged database: apsw's errors, and
+    UnicodeDecodeError where damage hits a TEXT cell (topic, type or definition) that apsw
+    decodes as UTF-8."""
     import apsw
-    return (apsw.Error,)
+    return (apsw.Error, UnicodeDecodeError)
 
 
 def _bag_metadata(folder: Path) -> dict:

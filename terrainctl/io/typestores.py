@@ -17,10 +17,13 @@ def _errors() -> tuple[tuple, tuple]:
     """What rosbags raises on a definition it cannot parse or register (TypesysError; its
     parser's ValueError/KeyError on odd text), and what its generated deserializers raise on a
     payload that does not fit the type (SerdeError, or the struct/index/unicode errors of a short
-    or garbled buffer). Imported lazily: rosbags is heavy and not needed for CSV."""
+    or garbled buffer; KeyError when a damaged definition names a nested type that nobody
+    defines, which rosbags finds only when it first deserializes). Imported lazily: rosbags is
+    heavy and not needed for CSV."""
     from rosbags.serde import SerdeError
     from rosbags.typesys import TypesysError
-    return (TypesysError, ValueError, KeyError), (SerdeError, struct.error, IndexError, ValueError)
+    return ((TypesysError, ValueError, KeyError),
+            (SerdeError, struct.error, IndexError, ValueError, KeyError))
 
 
 def definition_errors() -> tuple[type[BaseException], ...]:

@@ -256,3 +256,38 @@ def test_json_mode_parser_errors_are_json_too(capsys, robot_csv):
     with pytest.raises(SystemExit) as stop:
         run_app(app, ["info", str(robot_csv), "--bogus"])
     assert stop.value.code == 2 and capsys.readouterr().out == ""
+
+
+def _damaged_db3(tmp_path, sql: str, params: tuple) -> Path:
+    import shutil
+    import sqlite3
+
+    from .fuzz import make_bases
+    bag = tmp_path / "bag"
+    shutil.copytree(make_bases(tmp_path / "bases")["ros2"], bag)
+    db = next(bag.glob("*.db3"))
+    con = sqlite3.connect(db)
+    con.execute(sql, params)
+    con.commit()
+    con.close()
+    return bag
+
+
+@pytest.mark.parametrize("case", ["text-cell", "nested-type-renamed"])
+def test_damaged_ros2_database_is_an_input_error_or_a_partial_read(tmp_path, case):
+    """Fuzz findings after the reader split: a TEXT cell that is not UTF-8 (apsw raises
+    UnicodeDecodeError) and a definition whose nested type nobody defines (rosbags raises
+    KeyError on the first message) were internal errors."""
+    import json as _json
+    if case == "text-cell":
+        bag = _damaged_db3(tmp_path, "UPDATE message_definitions SET encoded_message_definition "
+                           "= CAST(? AS TEXT) WHERE id = 1", (b"std_msgs/Header header\n\xcd\xff",))
+    else:
+        bag = _damaged_db3(tmp_path, "UPDATE message_definitions SET encoded_message_definition "
+                           "= replace(encoded_message_definition, 'MSG: geometry_msgs/Quaternion', "
+                           "'MSG: geometry_msgs/Quaternioz') WHERE id = 1", ())
+    r = run("info", bag, "--json")
+    assert r.exit_code in (0, 3), r.stderr
+    assert "internal error" not in r.stderr and "Traceback" not in r.stderr
+    doc = _json.loads(r.stdout)
+    assert doc.get("exit_code", 0) == r.exit_code
