@@ -177,8 +177,8 @@ def data_section_crc_ok(fh: BinaryIO, size: int, magic_len: int = 8,
         return None
     summary_start = _U64.unpack_from(footer, 9)[0]
     end = (summary_start if summary_start else tail) - _DATA_END_SIZE
-    if end < magic_len:
-        return None
+    if not magic_len <= end <= tail - _DATA_END_SIZE:
+        return None  # the footer points outside the file: damage the chunk checks will meet
     fh.seek(end)
     rec = fh.read(_DATA_END_SIZE)
     if len(rec) != _DATA_END_SIZE or rec[0] != _DATA_END or _U64.unpack_from(rec, 1)[0] != 4:
