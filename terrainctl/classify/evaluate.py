@@ -101,3 +101,12 @@ def evaluate(actual: Sequence[str], predicted: Sequence[str], labels: Sequence[s
         run_bal = float(np.mean([hit[run_arr == r].mean() for r in dict.fromkeys(run_arr.tolist())])) if n else None
     return Evaluation(labs, cols, M.tolist(), acc, unk, per,
                       acc / share if share > 0 else float("nan"), share, n, balanced, run_bal)
+
+
+def evaluate_segments(segments: Sequence[dict], model_labels: Sequence[str]) -> Evaluation:
+    """Score classified segments (dicts with ``run``, ``label`` and ``truth``, the label from
+    ``--label-from``; None where unknown) against the model's classes."""
+    scored = [s for s in segments if s["truth"] is not None]
+    labels = sorted(set(model_labels) | {s["truth"] for s in scored})
+    return evaluate([s["truth"] for s in scored], [s["label"] for s in scored], labels,
+                    runs=[s["run"] for s in scored])

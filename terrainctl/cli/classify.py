@@ -10,7 +10,7 @@ import typer
 from ..classify.modelfile import load_model_doc, save_model_doc
 from ..classify.pipeline import METHODS, SKIPPABLE, TrainedModel, TrainOptions, skip_reason, summary, train
 from ..classify.tuning import tuning_cache
-from ..classify.evaluate import evaluate
+from ..classify.evaluate import evaluate_segments
 from ..errors import NotEnoughDataError, UsageError
 from ..io import load_runs
 from .app import app
@@ -189,9 +189,7 @@ def classify_cmd(
     if skipped:
         out["skipped"] = skipped
     if src:
-        scored = [s for s in segments if s["truth"] is not None]
-        ev = evaluate([s["truth"] for s in scored], [s["label"] for s in scored],
-                      sorted(set(model.labels) | {s["truth"] for s in scored}), runs=[s["run"] for s in scored])
+        ev = evaluate_segments(segments, model.labels)
         out["evaluation"] = ev.to_dict()
     if json_out:
         emit_json(out)

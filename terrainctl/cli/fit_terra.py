@@ -30,13 +30,6 @@ def _samples(runs: list[Log], opts: FitOptions, min_samples: int) -> TestbedSamp
     return s
 
 
-def _truth_soil(runs: list[Log]) -> dict[str, Any] | None:
-    truths = [(log.meta.get("truth") or {}).get("soil") for log in runs]
-    if truths and all(t is not None for t in truths) and all(t == truths[0] for t in truths):
-        return truths[0]
-    return None
-
-
 def run_fit_soil(runs: list[Log], opts: FitOptions) -> None:
     s = _samples(runs, opts, min_samples=10)
     r, b = s.wheel.radius, s.wheel.width
@@ -84,7 +77,8 @@ def run_fit_soil(runs: list[Log], opts: FitOptions) -> None:
     out["wheel"] = s.wheel.to_dict()
     out["torque_source"] = s.torque_source
     out["runs"] = sorted(set(map(str, s.run)))
-    truth = _truth_soil(runs)
+    from ..simulate.truth import common_truth_soil
+    truth = common_truth_soil(runs)
     if truth is not None:
         out["truth"] = {"c_kpa": truth["c"] / 1e3, "phi_deg": float(truth["phi_deg"])}
     if opts.plot_dir is not None:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
+from typing import Any
 
 from ..errors import InputError, UsageError
 from ..log import Log
@@ -43,14 +44,18 @@ def sidecar_path(log_path: str | Path) -> Path:
     return _beside(log_path, SIDECAR_SUFFIX)
 
 
-def read_sidecar(log_path: str | Path) -> dict | None:
-    sp = sidecar_path(log_path)
-    if not sp.is_file():
+def _read_json_beside(path: Path, what: str) -> Any:
+    """The JSON document at ``path`` (None when there is no such file)."""
+    if not path.is_file():
         return None
     try:
-        return json.loads(sp.read_text(encoding="utf-8"))
+        return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
-        raise InputError(f"{sp}: unreadable truth sidecar ({exc})") from None
+        raise InputError(f"{path}: unreadable {what} ({exc})") from None
+
+
+def read_sidecar(log_path: str | Path) -> dict | None:
+    return _read_json_beside(sidecar_path(log_path), "truth sidecar")
 
 
 def metadata_path(log_path: str | Path) -> Path:
@@ -60,12 +65,9 @@ def metadata_path(log_path: str | Path) -> Path:
 def read_metadata(log_path: str | Path) -> dict | None:
     """The owner-knowable metadata file beside a log, validated (None when there is none)."""
     mp = metadata_path(log_path)
-    if not mp.is_file():
+    meta = _read_json_beside(mp, "metadata file")
+    if meta is None:
         return None
-    try:
-        meta = json.loads(mp.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise InputError(f"{mp}: unreadable metadata file ({exc})") from None
     if not isinstance(meta, dict):
         raise InputError(f"{mp}: metadata must be a JSON object")
     unknown = sorted(set(meta) - set(METADATA_KEYS))

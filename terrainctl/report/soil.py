@@ -13,6 +13,7 @@ import numpy as np
 from ..errors import NotEnoughDataError, TerrainctlError
 from ..formatting import interval as _ci, num as _fmt
 from ..log import Log
+from ..simulate.truth import truth_soils
 from ..terramechanics.samples import REQUIRED, concat_samples, testbed_samples
 from .figures import new_figure, render, thin
 from .model import Section, Table
@@ -48,17 +49,6 @@ def testbed_runs(runs: list[Log], opts: Any, section: Section):
         raise NotEnoughDataError("no run holds usable testbed samples"
                                  + (f" ({skipped[0]})" if skipped else ""))
     return concat_samples(parts), parts
-
-
-def truth_soils(runs: list[Log]) -> dict[str, dict]:
-    out = {}
-    for log in runs:
-        truth = log.meta.get("truth") or {}
-        soil = truth.get("soil")
-        if isinstance(soil, dict) and "c_kpa" in soil and "phi_deg" in soil:
-            out[str(truth.get("soil_name") or soil.get("name") or log.label)] = {
-                **soil, "c1": truth.get("c1"), "c2": truth.get("c2")}
-    return out
 
 
 def build(runs: list[Log], opts: Any) -> Section:
