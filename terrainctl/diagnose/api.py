@@ -167,7 +167,12 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
     with_terms: expressions added like --with effects (``--with-term``); propose: run the term
     proposal (it also runs when structure remains that no registered effect explains);
     progress: gets a line per stage (baseline, screening k of N, re-screening, bootstrap,
-    black box)."""
+    black box).
+
+    Long because it is the loop's one script, read top to bottom in the order it runs (forced
+    effects, forward selection, bootstrap, candidate rows, black box, term proposal, views):
+    each stage is one call into engine, terms or views, and the lines between hand one stage's
+    result to the next."""
     adapter = adapter or get_adapter(model, **adapter_kw)
     registry = registry or make_registry(model, effects_files)
     ds = dataset or adapter.dataset(list(logs))

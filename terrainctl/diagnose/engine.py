@@ -303,7 +303,11 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
     """Score test on [J, g] (HAC/cluster) + Holm, held-out gain by fold, delta BIC.
 
     n_tests: size of the family Holm corrects for when ``candidates`` are the smallest-p
-    members of a larger one (term proposal screens the best few of its library)."""
+    members of a larger one (term proposal screens the best few of its library).
+
+    Long because each candidate runs one fixed sequence (score test, refit from the
+    Gauss-Newton start, held-out gain, the folds where it acts) whose intermediate arrays all
+    feed its row, and the gates are one pass over the rows after Holm's correction."""
     adapter = adapter.bound(ds)
     n_out = len(ds.outputs)
     allrows = np.arange(ds.n)

@@ -60,102 +60,109 @@ class Layout:
         return ok
 
 
-def walk(raw: bytes | memoryview, typename: str, fielddefs: dict, cdr: bool) -> Layout:
-    """Layout of one serialized message of ``typename`` (fielddefs of a rosbags typestore)."""
-    buf = memoryview(raw)
-    base0 = 4 if cdr else 0
-    if cdr:
-        if len(buf) < 4 or buf[1] != 1:
-            raise LayoutError("not little-endian CDR")
-    lay = Layout(size=len(buf))
-    if cdr:
-        lay.checks.append((0, 4))
-    count = [0]
+class _Walker:
+    """One pass over one serialized message: positions of its leaves, arrays and the bytes
+    (string and sequence lengths) that must match in every row of a block."""
 
-    def u32(pos: int) -> int:
-        if pos + 4 > len(buf):
+    def __init__(self, buf: memoryview, fielddefs: dict, cdr: bool) -> None:
+        self.buf, self.fielddefs, self.cdr = buf, fielddefs, cdr
+        self.base0 = 4 if cdr else 0
+        self.lay = Layout(size=len(buf))
+        self.count = 0
+
+    def u32(self, pos: int) -> int:
+        if pos + 4 > len(self.buf):
             raise LayoutError("message shorter than its definition")
-        return struct.unpack_from("<I", buf, pos)[0]
+        return struct.unpack_from("<I", self.buf, pos)[0]
 
-    def align(pos: int, n: int) -> int:
-        if not cdr or n <= 1:
+    def align(self, pos: int, n: int) -> int:
+        if not self.cdr or n <= 1:
             return pos
-        rel = pos - base0
-        return base0 + ((rel + n - 1) // n) * n
+        rel = pos - self.base0
+        return self.base0 + ((rel + n - 1) // n) * n
 
-    def string(pos: int, in_array: bool) -> int:
-        pos = align(pos, 4)
-        n = u32(pos)
+    def string(self, pos: int, in_array: bool) -> int:
+        pos = self.align(pos, 4)
+        n = self.u32(pos)
         end = pos + 4 + n
-        if end > len(buf) or (cdr and n < 1):
+        if end > len(self.buf) or (self.cdr and n < 1):
             raise LayoutError("bad string length")
-        lay.checks.append((pos, end if in_array else pos + 4))
+        self.lay.checks.append((pos, end if in_array else pos + 4))
         return end
 
-    def prim(base: str, pos: int, key: tuple) -> int:
+    def prim(self, base: str, pos: int, key: tuple) -> int:
         size = _SIZES.get(base)
         if size is None:
             raise LayoutError(f"unsupported base type {base}")
-        pos = align(pos, size)
-        if pos + size > len(buf):
+        pos = self.align(pos, size)
+        if pos + size > len(self.buf):
             raise LayoutError("message shorter than its definition")
-        lay.leaves[key] = (pos, base)
-        count[0] += 1
-        if count[0] > MAX_LEAVES:
+        self.lay.leaves[key] = (pos, base)
+        self.count += 1
+        if self.count > MAX_LEAVES:
             raise LayoutError("too many fields")
         return pos + size
 
-    def element(desc: tuple, pos: int, key: tuple, in_array: bool) -> int:
+    def element(self, desc: tuple, pos: int, key: tuple, in_array: bool) -> int:
         node = desc[0]
         if node == _NODE_BASE:
             base = desc[1][0]
             if base in ("string", "wstring"):
                 if base == "wstring":
                     raise LayoutError("wstring")
-                return string(pos, in_array)
-            return prim(base, pos, key)
+                return self.string(pos, in_array)
+            return self.prim(base, pos, key)
         if node == _NODE_NAME:
-            return struct_(desc[1], pos, key, in_array)
+            return self.struct(desc[1], pos, key, in_array)
         if node == _NODE_ARRAY:
             sub, n = desc[1]
-            return items(sub, n, pos, key)
+            return self.items(sub, n, pos, key)
         if node == _NODE_SEQUENCE:
             sub = desc[1][0]
-            pos = align(pos, 4)
-            n = u32(pos)
-            lay.checks.append((pos, pos + 4))
-            return items(sub, n, pos + 4, key)
+            pos = self.align(pos, 4)
+            n = self.u32(pos)
+            self.lay.checks.append((pos, pos + 4))
+            return self.items(sub, n, pos + 4, key)
         raise LayoutError(f"unknown node type {node}")
 
-    def items(sub: tuple, n: int, pos: int, key: tuple) -> int:
+    def items(self, sub: tuple, n: int, pos: int, key: tuple) -> int:
         if sub[0] == _NODE_BASE and sub[1][0] in _SIZES:
             size = _SIZES[sub[1][0]]
             if n:
-                pos = align(pos, size)
-            if pos + n * size > len(buf):
+                pos = self.align(pos, size)
+            if pos + n * size > len(self.buf):
                 raise LayoutError("array longer than the message")
-            lay.arrays[key] = (pos, n, sub[1][0])
+            self.lay.arrays[key] = (pos, n, sub[1][0])
             return pos + n * size
         if n > MAX_LEAVES:
             raise LayoutError("too many elements")
         for i in range(n):
-            pos = element(sub, pos, key + (i,), True)
+            pos = self.element(sub, pos, key + (i,), True)
         return pos
 
-    def struct_(typ: str, pos: int, key: tuple, in_array: bool) -> int:
+    def struct(self, typ: str, pos: int, key: tuple, in_array: bool) -> int:
         try:
-            _, fields = fielddefs[typ]
+            _, fields = self.fielddefs[typ]
         except KeyError:
             raise LayoutError(f"type {typ} not defined") from None
         for name, desc in fields:
-            pos = element(desc, pos, key + (name,), in_array)
+            pos = self.element(desc, pos, key + (name,), in_array)
         return pos
 
-    end = struct_(typename, base0, (), False)
+
+def walk(raw: bytes | memoryview, typename: str, fielddefs: dict, cdr: bool) -> Layout:
+    """Layout of one serialized message of ``typename`` (fielddefs of a rosbags typestore)."""
+    buf = memoryview(raw)
+    if cdr and (len(buf) < 4 or buf[1] != 1):
+        raise LayoutError("not little-endian CDR")
+    w = _Walker(buf, fielddefs, cdr)
+    if cdr:
+        w.lay.checks.append((0, 4))
+    end = w.struct(typename, w.base0, (), False)
     # CDR payloads may carry up to 3 bytes of trailing padding.
     if end > len(buf) or len(buf) - end > (3 if cdr else 0):
         raise LayoutError("message length does not match its definition")
-    return lay
+    return w.lay
 
 
 def column(block: np.ndarray, offset: int, base: str) -> np.ndarray:

@@ -71,6 +71,21 @@ def _rate_at(gyro: Channel, tc: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(om), mean, np.nan)
 
 
+def _side_currents(log: Log, side: str, notes: list[str]) -> dict[str, Channel]:
+    """The motor current channel of each wanted side that the log has (a note for a missing
+    one); ChannelMissingError when it has none."""
+    wanted = ("l", "r") if side == "both" else (side,)
+    currents = {s: side_current(log, s) for s in wanted}
+    missing = [s for s, c in currents.items() if c is None]
+    if len(missing) == len(wanted):
+        raise ChannelMissingError(
+            f"{log.label}: MCR needs motor current ({' or '.join('motor_current_' + s for s in wanted)})")
+    for s in missing:
+        notes.append(f"no motor current for side {s}; using the other side only")
+        del currents[s]
+    return currents
+
+
 def mcr_data(log: Log, side: str = "both", kind: str = "auto", min_segments: int = 3,
              min_samples: int = 20, include_after_rest: bool = False) -> McrData:
     """Segment ``log`` and collect the MCR samples of its kept increasing-rate segments.
@@ -83,15 +98,7 @@ def mcr_data(log: Log, side: str = "both", kind: str = "auto", min_segments: int
         raise UsageError(f"--side must be one of {', '.join(SIDES)}, not {side!r}")
     log.require("gyro_z")
     notes: list[str] = []
-    wanted = ("l", "r") if side == "both" else (side,)
-    currents = {s: side_current(log, s) for s in wanted}
-    missing = [s for s, c in currents.items() if c is None]
-    if len(missing) == len(wanted):
-        raise ChannelMissingError(
-            f"{log.label}: MCR needs motor current ({' or '.join('motor_current_' + s for s in wanted)})")
-    for s in missing:
-        notes.append(f"no motor current for side {s}; using the other side only")
-        del currents[s]
+    currents = _side_currents(log, side, notes)
 
     seg = segment_log(log, kind=kind)
     notes.extend(seg.notes)

@@ -1,18 +1,18 @@
-"""Figure plumbing: matplotlib without pyplot (no global state, safe in worker processes),
-PNG encoding, and the house rule that every numeric axis says its unit.
+"""The report's figure rules on top of the one plotting stack (terrainctl/plotting.py: matplotlib
+without pyplot): a caption on every figure, a unit on every numeric axis, tick labels that do
+not run together, and deterministic PNG bytes (no software stamp).
 """
 
 from __future__ import annotations
 
-import io
 import re
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..plotting import png_bytes, subplots
 from .model import FigureBlock
 
 DPI = 110
@@ -26,10 +26,7 @@ MAX_POINTS = 4000
 
 def new_figure(width_in: float = 7.0, height_in: float = 3.6, nrows: int = 1,
                ncols: int = 1, **subplot_kw) -> tuple[Figure, np.ndarray]:
-    fig = Figure(figsize=(width_in, height_in), dpi=DPI, layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(nrows, ncols, squeeze=False, **subplot_kw)
-    return fig, axes
+    return subplots(width_in, height_in, nrows, ncols, dpi=DPI, layout="constrained", **subplot_kw)
 
 
 def mark_categorical(ax, *axes: str) -> None:
@@ -153,21 +150,19 @@ def render(fig: Figure, name: str, caption: str, alt: str = "") -> FigureBlock:
     if problems:
         raise ValueError(f"figure {name!r}: " + "; ".join(problems))
     unclutter_ticks(fig)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
-    return FigureBlock(name=safe_name(name), caption=caption.strip(), png=buf.getvalue(),
+    return FigureBlock(name=safe_name(name), caption=caption.strip(),
+                       png=png_bytes(fig, DPI, {"Software": None}),
                        alt=alt or _short(caption))
 
 
 def write_figures(figures: list[FigureBlock], out_dir: str | Path) -> list[Path]:
     """Write each figure's PNG as DIR/<name>.png (atomically; the folder is created)."""
-    from ..io.atomic import atomic_path
+    from ..io.atomic import write_bytes_atomic
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for f in figures:
-        with atomic_path(out / f"{f.name}.png") as tmp:
-            tmp.write_bytes(f.png)
+        write_bytes_atomic(out / f"{f.name}.png", f.png)
         paths.append(out / f"{f.name}.png")
     return paths
 

@@ -135,6 +135,156 @@ def _battery_voltage(rng: np.random.Generator, plans: Sequence[RunPlan], t: np.n
     return out
 
 
+@dataclass(frozen=True)
+class _Carriage:
+    """The imposed motion, one row per sample of every run: time, run label, wheel speed,
+    carriage speed, the slip they make and the (slightly varying) normal load."""
+    t: np.ndarray
+    run: np.ndarray
+    omega: np.ndarray
+    V: np.ndarray
+    slip: np.ndarray
+    W: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Truth:
+    """The true signals before the sensors: sinkage, shaft torque, drawbar pull, drive current
+    and motor temperature, battery voltage (None without battery-sag)."""
+    z: np.ndarray
+    T_shaft: np.ndarray
+    DP: np.ndarray
+    current: np.ndarray
+    temp: np.ndarray
+    battery: np.ndarray | None
+
+
+def _check(rate_hz: float, lo: float, hi: float, loads: Sequence[float], duration: float,
+           wheel_radius: float, wheel_width: float, carriage_speed: float) -> None:
+    if not (5.0 <= rate_hz <= 20.0):
+        raise UsageError(f"testbed rate must be 5-20 Hz, not {rate_hz:g}")
+    if not (0.0 <= lo < hi < 1.0):
+        raise UsageError(f"slip range must satisfy 0 <= min < max < 1 (got {lo:g}, {hi:g})")
+    if not loads or any(not (w > 0) for w in loads):
+        raise UsageError("loads must be positive (N)")
+    if duration * rate_hz < 10:
+        raise UsageError("each run needs at least 10 samples (raise --duration or --rate)")
+    if not (wheel_radius > 0 and wheel_width > 0 and carriage_speed > 0):
+        raise UsageError("wheel radius, width and carriage speed must be positive")
+
+
+def _noise_sd(effects: Sequence[tuple[str, dict[str, float]]], noise: dict[str, float] | None,
+              noise_scale: float) -> tuple[dict[str, float], float]:
+    """Each sensor's noise sd and the overall scale (the sensor effect ``noise`` multiplies it;
+    level 0 gives noise-free signals)."""
+    for name, params in effects or ():
+        if name == "noise":
+            if set(params) - {"level"} or params.get("level", 1.0) < 0:
+                raise UsageError("effect noise takes level=K (K >= 0)")
+            noise_scale = noise_scale * float(params.get("level", 1.0))
+    sd = dict(DEFAULT_NOISE)
+    sd.update(noise or {})
+    return {k: v * noise_scale for k, v in sd.items()}, noise_scale
+
+
+def _carriage(plans: Sequence[RunPlan], lo: float, hi: float, sweep: str, carriage_speed: float,
+              r: float, dt: float, rng: np.random.Generator, load_variation: float,
+              rho: float) -> _Carriage:
+    t = np.concatenate([p.t0 + np.arange(p.n) * dt for p in plans])
+    run = np.concatenate([np.full(p.n, p.run, dtype=object) for p in plans])
+    # The wheel-speed loop tracks the slip set-point with a 0.2 s lag, run by run.
+    omega = np.concatenate([
+        _lag(carriage_speed / (r * (1.0 - slip_profile(p.n, lo, hi, sweep))), dt, 0.2)
+        for p in plans])
+    V = np.full(t.size, carriage_speed)
+    W = np.concatenate([p.load * (1.0 + ar1_noise(rng, p.n, load_variation, rho)) for p in plans])
+    return _Carriage(t, run, omega, V, 1.0 - V / (r * omega), W)
+
+
+def _forces(car: _Carriage, soil: Soil, wheel: Wheel, c1: float, c2: float,
+            eff: dict[str, dict[str, float]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Wong-Reece forces with the effects on the contact (rate-dependent shear, grouser shear
+    radius) and on its outputs (slip sinkage, bulldozing, grouser ripple): (sinkage, terrain
+    torque, drawbar pull)."""
+    r = wheel.radius
+    force_kw: dict[str, Any] = {}
+    if "rate-shear" in eff:
+        e = eff["rate-shear"]
+        force_kw["shear_scale"] = fx.rate_shear_factor(fx.slip_velocity(r, car.omega, car.slip),
+                                                       e["beta"], e["v_ref"])
+    if "grouser" in eff:
+        e = eff["grouser"]
+        force_kw["shear_radius"] = fx.grouser_shear_radius(r, e["height"], e["lam"])
+    st = forward(car.W, car.slip, soil, wheel, c1, c2, **force_kw)
+    if not np.all(np.isfinite(st.theta1)):
+        worst = float(np.max(car.W[~np.isfinite(st.theta1)]))
+        raise UsageError(f"soil {soil.name} cannot carry {worst:.0f} N on a wheel r={r} m, "
+                         f"b={wheel.width} m (sinkage beyond the model's range); lower the load")
+    z, T, DP = st.sinkage.copy(), st.torque.copy(), st.drawbar_pull.copy()
+    if "slip-sinkage" in eff:
+        S = eff["slip-sinkage"]["S"]
+        z = fx.slip_sinkage_lyasko(z, car.slip) if S < 0 else fx.slip_sinkage_linear(z, car.slip, S)
+    if "bulldozing" in eff:
+        e = eff["bulldozing"]
+        if e["full"] > 0:
+            rb = fx.bulldozing_resistance(st.sinkage, soil.c, soil.phi, soil.gamma, r, wheel.width)
+        else:
+            rb = fx.bulldozing_resistance_simple(st.sinkage, soil.c, soil.phi, soil.gamma, wheel.width)
+        DP = DP - e["scale"] * rb
+    if "grouser" in eff:
+        e = eff["grouser"]
+        wheel_angle = np.concatenate([[0.0], np.cumsum(0.5 * (car.omega[1:] + car.omega[:-1])
+                                                       * np.diff(car.t))])
+        T = T * fx.grouser_ripple(wheel_angle, int(e["count"]), e["ripple"])
+    return z, T, DP
+
+
+def _drive(car: _Carriage, plans: Sequence[RunPlan], T_true: np.ndarray,
+           eff: dict[str, dict[str, float]], drive: dict[str, float],
+           alpha: float, theta0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Shaft torque (wheel dynamics per run), then drive current and motor temperature, which
+    depend on each other (winding losses heat, K_t falls): iterated three times.
+    Returns (shaft torque, current, temperature)."""
+    T_shaft = T_true
+    if "dynamics" in eff:
+        e = eff["dynamics"]
+        T_shaft = np.concatenate([
+            fx.wheel_dynamics_torque(T_true[car.run == p.run], car.t[car.run == p.run],
+                                     car.omega[car.run == p.run], e["inertia"], e["viscous"])
+            for p in plans])
+    current = T_shaft / drive["kt"] + drive["i0"]
+    temp = np.full(car.t.size, drive["ambient"])
+    for _ in range(3):
+        temp = fx.motor_temperature(car.t, current, drive["r_winding"], drive["r_thermal"],
+                                    drive["c_thermal"], drive["ambient"])
+        current = fx.motor_current(T_shaft, temp, drive["kt"], drive["i0"], alpha, theta0)
+    return T_shaft, current, temp
+
+
+def _log(car: _Carriage, tr: _Truth, sd: dict[str, float], rng: np.random.Generator,
+         rho: float, seed: int) -> Log:
+    """The sensors: AR(1) noise on every channel, drawn from ``rng`` in channel order."""
+    def noisy(name: str, x: np.ndarray) -> np.ndarray:
+        return x + ar1_noise(rng, x.size, sd[name], rho)
+
+    t = car.t
+    log = Log(channels={}, format="simulated", paths=[], meta={})
+    log.add("normal_load", t, noisy("normal_load", car.W))
+    log.add("wheel_torque", t, noisy("wheel_torque", tr.T_shaft))
+    log.add("sinkage", t, noisy("sinkage", tr.z))
+    log.add("wheel_omega", t, noisy("wheel_omega", car.omega))
+    log.add("carriage_speed", t, noisy("carriage_speed", car.V))
+    log.add("drawbar_pull", t, noisy("drawbar_pull", tr.DP))
+    log.add("motor_current", t, noisy("motor_current", tr.current))
+    log.add("motor_temperature", t, noisy("motor_temperature", tr.temp))
+    log.add("run", t, car.run)
+    if tr.battery is not None:
+        # Own noise stream: the other channels stay as they are without the effect.
+        log.add("battery_voltage", t, tr.battery + np.random.default_rng([int(seed), 16]).normal(
+            0.0, 0.01, t.size), unit="V")
+    return log
+
+
 def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEFAULT_LOADS,
                      slip_range: tuple[float, float] = (0.05, 0.7), seed: int = 0,
                      effects: Sequence[tuple[str, dict[str, float]]] = (), rate_hz: float = 10.0,
@@ -146,29 +296,11 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
                      noise_correlation_s: float = NOISE_CORRELATION_S) -> tuple[Log, dict[str, Any]]:
     """Simulated testbed log (one run per load, ``duration`` s each) and its truth dict."""
     soil_obj = get_soil(soil)
-    if not (5.0 <= rate_hz <= 20.0):
-        raise UsageError(f"testbed rate must be 5-20 Hz, not {rate_hz:g}")
     lo, hi = float(slip_range[0]), float(slip_range[1])
-    if not (0.0 <= lo < hi < 1.0):
-        raise UsageError(f"slip range must satisfy 0 <= min < max < 1 (got {lo:g}, {hi:g})")
-    if not loads or any(not (w > 0) for w in loads):
-        raise UsageError("loads must be positive (N)")
-    if duration * rate_hz < 10:
-        raise UsageError("each run needs at least 10 samples (raise --duration or --rate)")
-    if not (wheel_radius > 0 and wheel_width > 0 and carriage_speed > 0):
-        raise UsageError("wheel radius, width and carriage speed must be positive")
+    _check(rate_hz, lo, hi, loads, duration, wheel_radius, wheel_width, carriage_speed)
     eff = _effect_params(effects)
-    for name, params in effects or ():
-        # Sensor effect: scale every sensor's noise (0 = noise-free signals).
-        if name == "noise":
-            if set(params) - {"level"} or params.get("level", 1.0) < 0:
-                raise UsageError("effect noise takes level=K (K >= 0)")
-            noise_scale = noise_scale * float(params.get("level", 1.0))
-    sd = dict(DEFAULT_NOISE)
-    sd.update(noise or {})
-    sd = {k: v * noise_scale for k, v in sd.items()}
+    sd, noise_scale = _noise_sd(effects, noise, noise_scale)
     wheel = Wheel(float(wheel_radius), float(wheel_width))
-    r = wheel.radius
     dt = 1.0 / rate_hz
     # AR(1) sensor noise with this correlation time; 0 gives white noise.
     rho = math.exp(-dt / noise_correlation_s) if noise_correlation_s > 0 else 0.0
@@ -177,89 +309,19 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
     n_run = int(round(duration * rate_hz))
     plans = [RunPlan(f"run{k + 1:02d}", float(w), k * (duration + run_gap), n_run)
              for k, w in enumerate(loads)]
-    t = np.concatenate([p.t0 + np.arange(p.n) * dt for p in plans])
-    run = np.concatenate([np.full(p.n, p.run, dtype=object) for p in plans])
-    slip_set = np.concatenate([slip_profile(p.n, lo, hi, sweep) for p in plans])
-    # The wheel-speed loop tracks the slip set-point with a 0.2 s lag, run by run.
-    omega = np.concatenate([
-        _lag(carriage_speed / (r * (1.0 - slip_profile(p.n, lo, hi, sweep))), dt, 0.2)
-        for p in plans])
-    V = np.full(t.size, carriage_speed)
-    slip = 1.0 - V / (r * omega)
-    W = np.concatenate([p.load * (1.0 + ar1_noise(rng, p.n, load_variation, rho)) for p in plans])
-
-    force_kw: dict[str, Any] = {}
-    if "rate-shear" in eff:
-        e = eff["rate-shear"]
-        force_kw["shear_scale"] = fx.rate_shear_factor(fx.slip_velocity(r, omega, slip), e["beta"], e["v_ref"])
-    if "grouser" in eff:
-        e = eff["grouser"]
-        force_kw["shear_radius"] = fx.grouser_shear_radius(r, e["height"], e["lam"])
-    st = forward(W, slip, soil_obj, wheel, c1, c2, **force_kw)
-    if not np.all(np.isfinite(st.theta1)):
-        worst = float(np.max(W[~np.isfinite(st.theta1)]))
-        raise UsageError(f"soil {soil_obj.name} cannot carry {worst:.0f} N on a wheel r={r} m, "
-                         f"b={wheel.width} m (sinkage beyond the model's range); lower the load")
-    z_true = st.sinkage.copy()
-    T_true = st.torque.copy()
-    DP_true = st.drawbar_pull.copy()
-
-    if "slip-sinkage" in eff:
-        S = eff["slip-sinkage"]["S"]
-        z_true = fx.slip_sinkage_lyasko(z_true, slip) if S < 0 else fx.slip_sinkage_linear(z_true, slip, S)
-    if "bulldozing" in eff:
-        e = eff["bulldozing"]
-        if e["full"] > 0:
-            rb = fx.bulldozing_resistance(st.sinkage, soil_obj.c, soil_obj.phi, soil_obj.gamma, r, wheel.width)
-        else:
-            rb = fx.bulldozing_resistance_simple(st.sinkage, soil_obj.c, soil_obj.phi, soil_obj.gamma, wheel.width)
-        DP_true = DP_true - e["scale"] * rb
-    if "grouser" in eff:
-        e = eff["grouser"]
-        wheel_angle = np.concatenate([[0.0], np.cumsum(0.5 * (omega[1:] + omega[:-1]) * np.diff(t))])
-        T_true = T_true * fx.grouser_ripple(wheel_angle, int(e["count"]), e["ripple"])
-    T_shaft = T_true
-    if "dynamics" in eff:
-        e = eff["dynamics"]
-        T_shaft = np.concatenate([
-            fx.wheel_dynamics_torque(T_true[run == p.run], t[run == p.run], omega[run == p.run],
-                                     e["inertia"], e["viscous"]) for p in plans])
-
+    car = _carriage(plans, lo, hi, sweep, carriage_speed, wheel.radius, dt, rng, load_variation, rho)
+    z_true, T_true, DP_true = _forces(car, soil_obj, wheel, c1, c2, eff)
     drive = dict(DEFAULT_DRIVE)
     alpha = eff["temperature-torque"]["alpha"] if "temperature-torque" in eff else 0.0
     theta0 = eff.get("temperature-torque", {}).get("theta0", 25.0)
-    # Temperature and current depend on each other (winding losses heat, K_t falls): iterate.
-    current = T_shaft / drive["kt"] + drive["i0"]
-    temp = np.full(t.size, drive["ambient"])
-    for _ in range(3):
-        temp = fx.motor_temperature(t, current, drive["r_winding"], drive["r_thermal"],
-                                    drive["c_thermal"], drive["ambient"])
-        current = fx.motor_current(T_shaft, temp, drive["kt"], drive["i0"], alpha, theta0)
-
+    T_shaft, current, temp = _drive(car, plans, T_true, eff, drive, alpha, theta0)
     battery = None
     if "battery-sag" in eff:
-        battery = _battery_voltage(np.random.default_rng([int(seed), 15]), plans, t, current)
-        DP_true = DP_true + eff["battery-sag"]["a"] * (battery - eff["battery-sag"]["v_ref"]) * W
+        battery = _battery_voltage(np.random.default_rng([int(seed), 15]), plans, car.t, current)
+        DP_true = DP_true + eff["battery-sag"]["a"] * (battery - eff["battery-sag"]["v_ref"]) * car.W
     if "slip-drag" in eff:
-        DP_true = DP_true - eff["slip-drag"]["c"] * fx.slip_velocity(r, omega, slip) ** 2
-
-    def noisy(name: str, x: np.ndarray) -> np.ndarray:
-        return x + ar1_noise(rng, x.size, sd[name], rho)
-
-    log = Log(channels={}, format="simulated", paths=[], meta={})
-    log.add("normal_load", t, noisy("normal_load", W))
-    log.add("wheel_torque", t, noisy("wheel_torque", T_shaft))
-    log.add("sinkage", t, noisy("sinkage", z_true))
-    log.add("wheel_omega", t, noisy("wheel_omega", omega))
-    log.add("carriage_speed", t, noisy("carriage_speed", V))
-    log.add("drawbar_pull", t, noisy("drawbar_pull", DP_true))
-    log.add("motor_current", t, noisy("motor_current", current))
-    log.add("motor_temperature", t, noisy("motor_temperature", temp))
-    log.add("run", t, run)
-    if battery is not None:
-        # Own noise stream: the other channels stay as they are without the effect.
-        log.add("battery_voltage", t, battery + np.random.default_rng([int(seed), 16]).normal(
-            0.0, 0.01, t.size), unit="V")
+        DP_true = DP_true - eff["slip-drag"]["c"] * fx.slip_velocity(wheel.radius, car.omega, car.slip) ** 2
+    log = _log(car, _Truth(z_true, T_shaft, DP_true, current, temp, battery), sd, rng, rho, seed)
 
     truth: dict[str, Any] = {
         "scenario": "testbed",

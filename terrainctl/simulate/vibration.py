@@ -137,6 +137,40 @@ def _side_profile(sections: list[tuple[float, float, str]], speed: float, s_offs
     return out / np.maximum(weight_sum, 1e-12)
 
 
+def _wheel_inputs(lsec: list[tuple[float, float, str]], rsec: list[tuple[float, float, str]],
+                  speed: float, wb: float, t_all: np.ndarray, duration: float, rate_hz: float,
+                  dx: float, run_up_s: float,
+                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Profile height under each wheel at ``t_all`` in the Eq 12 wheel order: X1 front-left,
+    X2 front-right, X3 rear-right, X4 rear-left (left side drawn from ``rng`` first)."""
+    # Sample the profiles at the output rate; cut the spatial spectrum below the temporal
+    # Nyquist so the wheel inputs are not aliased.
+    n_max = 0.45 * rate_hz / speed
+    s_offset = wb + speed * run_up_s          # front wheel position at t = 0
+    length = s_offset + speed * duration + 4 * dx
+    s_front = s_offset + speed * t_all
+    grid = np.arange(int(np.ceil(length / dx)) + 1) * dx
+    x = {}
+    for side, sec in (("l", lsec), ("r", rsec)):
+        prof = _side_profile(sec, speed, s_offset, length, dx, rng, n_max)
+        x[side + "f"] = np.interp(s_front, grid, prof)
+        x[side + "r"] = np.interp(s_front - wb, grid, prof)
+    return x["lf"], x["rf"], x["rr"], x["lr"]
+
+
+def _intervals(lsec: list[tuple[float, float, str]], rsec: list[tuple[float, float, str]],
+               duration: float) -> list[dict[str, Any]]:
+    """The truth's terrain intervals: every stretch where neither side changes terrain."""
+    intervals = []
+    bounds = sorted({0.0, duration, *[s[0] for s in lsec], *[s[0] for s in rsec]})
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        mid = np.array([(a + b) / 2])
+        tl, tr = str(_label_at(lsec, mid)[0]), str(_label_at(rsec, mid)[0])
+        intervals.append({"start_s": a, "end_s": b, "left": tl, "right": tr,
+                          "terrain": tl if tl == tr else "mixed"})
+    return intervals
+
+
 NOISE_STD = {"vertical_velocity": 5e-4, "pitch_rate": 2e-3, "roll_rate": 2e-3,
              "accel_z": 2e-2, "odom_speed": 2e-3}
 
@@ -167,24 +201,11 @@ def simulate_vibration(terrains: str | Sequence[str] | None = None, speed: float
     vehicle = nominal.perturbed(model_error, rng) if model_error > 0 else nominal
     lsec, rsec = _sections(lseq, duration), _sections(rseq, duration)
 
-    # Sample the profiles at the output rate; cut the spatial spectrum below the temporal
-    # Nyquist so the wheel inputs are not aliased.
-    n_max = 0.45 * rate_hz / speed
     wb = vehicle.wheelbase_m
-    s_offset = wb + speed * run_up_s          # front wheel position at t = 0
-    length = s_offset + speed * duration + 4 * dx
-    n_t = int(round(duration * rate_hz))
     n_pre = int(round(run_up_s * rate_hz))
-    t_all = (np.arange(-n_pre, n_t)) / rate_hz
-    s_front = s_offset + speed * t_all
-    grid = np.arange(int(np.ceil(length / dx)) + 1) * dx
-    x = {}
-    for side, sec in (("l", lsec), ("r", rsec)):
-        prof = _side_profile(sec, speed, s_offset, length, dx, rng, n_max)
-        x[side + "f"] = np.interp(s_front, grid, prof)
-        x[side + "r"] = np.interp(s_front - wb, grid, prof)
-    # Eq 12 wheel order: X1 front-left, X2 front-right, X3 rear-right, X4 rear-left.
-    x1, x2, x3, x4 = x["lf"], x["rf"], x["rr"], x["lr"]
+    t_all = (np.arange(-n_pre, int(round(duration * rate_hz)))) / rate_hz
+    x1, x2, x3, x4 = _wheel_inputs(lsec, rsec, speed, wb, t_all, duration, rate_hz, dx,
+                                   run_up_s, rng)
 
     def run(tf, u):
         b, a = tf.discrete(rate_hz)
@@ -222,16 +243,9 @@ def simulate_vibration(terrains: str | Sequence[str] | None = None, speed: float
     log.add("terrain", t, both)
     log.meta["geometry"] = {"wheelbase": wb, "track_width": vehicle.track_m}
 
-    intervals = []
-    bounds = sorted({0.0, duration, *[s[0] for s in lsec], *[s[0] for s in rsec]})
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        mid = np.array([(a + b) / 2])
-        tl, tr = str(_label_at(lsec, mid)[0]), str(_label_at(rsec, mid)[0])
-        intervals.append({"start_s": a, "end_s": b, "left": tl, "right": tr,
-                          "terrain": tl if tl == tr else "mixed"})
     truth = {
         "scenario": "vibration", "seed": seed, "speed_m_s": speed, "duration_s": duration,
-        "rate_hz": rate_hz, "terrain_intervals": intervals,
+        "rate_hz": rate_hz, "terrain_intervals": _intervals(lsec, rsec, duration),
         "terrains": {name: TERRAINS[name].to_dict() for name in
                      sorted({s[2] for s in lsec + rsec})},
         "model": nominal.to_dict(), "model_error": model_error, "noise_level": noise_level,

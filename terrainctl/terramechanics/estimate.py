@@ -164,6 +164,13 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
                          wheel: Wheel, dp: Optional[np.ndarray], *, fit: Optional[Sequence[str]],
                          fixed: Optional[dict[str, float]], start: Optional[dict[str, float]],
                          groups: Optional[np.ndarray], nodes: int, max_nfev: int) -> WongReeceEstimate:
+    """The fit behind ``estimate_wong_reece``: stage A (measured theta1 as input, residuals in
+    W, T, DP on a subsample), stage B (load-balanced: theta1 from the W balance, sinkage an
+    output; refitted once when the noise scales move), then the AR(1)-inflated covariance.
+
+    Long because the stages are closures over the same data, parameter mapping and scales
+    (``params_of``, ``pred_b``, ``resid``), read top to bottom in the order the fit runs;
+    start values, covariance and warnings are their own functions."""
     W, T, th1, i = (np.asarray(a, dtype=np.float64) for a in (W, T, theta1, slip))
     use_dp = dp is not None and np.all(np.isfinite(dp))
     DP = np.asarray(dp, dtype=np.float64) if use_dp else None
@@ -176,30 +183,7 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
         raise UsageError(f"unknown Wong-Reece parameter(s) {', '.join(bad)}; known: {', '.join(PARAMS)}")
     groups = np.zeros(n_s, dtype=int) if groups is None else np.unique(groups, return_inverse=True)[1]
 
-    # Start: c and phi from the linearized estimator (biased but the right size), the
-    # pressure-sinkage modulus from the load balance, the rest typical values.
-    base = {"k": 0.025, "n": 1.0, "c1": 0.4, "c2": 0.15}
-    try:
-        lin = estimate_linearized(W, T, th1, i, wheel.radius, wheel.width, shear_k=0.025)
-        base["c"] = float(np.clip(lin.c, 100.0, 50e3))
-        base["phi"] = float(np.clip(lin.phi, np.radians(5), np.radians(50)))
-    except Exception:  # noqa: BLE001 - a start value only; fall back to typical soil values
-        base["c"], base["phi"] = 1e3, np.radians(30)
-    base["K"] = 1e6
-    base.update(start or {})
-    base.update(fixed or {})
-    fit_k_start = "K" not in (start or {}) and "K" not in (fixed or {})
-    if fit_k_start:
-        w0, _, _ = wheel_forces(th1, i, _soil(base), wheel, base["c1"], base["c2"], nodes=nodes)
-        ratio = np.median(W / np.maximum(w0, 1e-9))
-        base["K"] = float(np.clip(base["K"] * ratio, 1e4, 1e9))
-    if "n" in free and "n" not in (start or {}):
-        # W ~ K theta1^(2n+1) roughly: the slope of ln W on ln theta1 starts n.
-        slope = np.polyfit(np.log(th1), np.log(W), 1)[0]
-        base["n"] = float(np.clip((slope - 1.0) / 2.0, 0.1, 1.9))
-        if fit_k_start:
-            w0, _, _ = wheel_forces(th1, i, _soil(base), wheel, base["c1"], base["c2"], nodes=nodes)
-            base["K"] = float(np.clip(base["K"] * np.median(W / np.maximum(w0, 1e-9)), 1e4, 1e9))
+    base = _start_values(W, T, th1, i, wheel, free, fixed, start, nodes)
 
     lo = np.array([FIT_BOUNDS[p][0] for p in free])
     hi = np.array([FIT_BOUNDS[p][1] for p in free])
@@ -285,15 +269,7 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
     rho = float(np.clip(_lag1(r, gid), 0.0, 0.98))
     inflation = (1 + rho) / (1 - rho)
     s2 = float(r @ r) / max(n_res - n_p, 1)
-    col = np.sqrt(np.sum(J * J, axis=0))
-    col[col == 0] = 1.0
-    Js = J / col
-    cond = float(np.linalg.cond(Js))
-    try:
-        cov_s = np.linalg.pinv(Js.T @ Js)
-        cov = cov_s / np.outer(col, col) * s2 * inflation
-    except np.linalg.LinAlgError:
-        cov = np.full((n_p, n_p), np.nan)
+    cov, cond = _covariance(J, s2 * inflation)
     sd_fit = np.sqrt(np.maximum(np.diag(cov), 0.0))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(sd_fit, sd_fit)
@@ -311,6 +287,68 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
             ci[p] = (values[p], values[p])
     correlation = {p: {q: float(corr[a, b]) for b, q in enumerate(free)} for a, p in enumerate(free)}
 
+    warnings = _fit_warnings(free, x, lo, hi, corr, values, stderr, cond, use_dp)
+    return WongReeceEstimate(params=values, ci=ci, stderr=stderr, correlation=correlation,
+                             fitted=free, outputs=outputs, rmse=rmse, noise_scale=scales,
+                             n_samples=n_s, condition_number=cond, ar1_rho=rho,
+                             variance_inflation=inflation, warnings=warnings,
+                             success=bool(sol.success), nfev=nfev,
+                             start={p: float(base[p]) for p in PARAMS}, balance_slope=slope)
+
+
+def _start_values(W: np.ndarray, T: np.ndarray, th1: np.ndarray, i: np.ndarray, wheel: Wheel,
+                  free: tuple[str, ...], fixed: Optional[dict[str, float]],
+                  start: Optional[dict[str, float]], nodes: int) -> dict[str, float]:
+    """Start (and fixed) values of every parameter: c and phi from the linearized estimator
+    (biased but the right size), the pressure-sinkage modulus from the load balance, the rest
+    typical values; ``start`` and ``fixed`` override."""
+    base = {"k": 0.025, "n": 1.0, "c1": 0.4, "c2": 0.15}
+    try:
+        lin = estimate_linearized(W, T, th1, i, wheel.radius, wheel.width, shear_k=0.025)
+        base["c"] = float(np.clip(lin.c, 100.0, 50e3))
+        base["phi"] = float(np.clip(lin.phi, np.radians(5), np.radians(50)))
+    except Exception:  # noqa: BLE001 - a start value only; fall back to typical soil values
+        base["c"], base["phi"] = 1e3, np.radians(30)
+    base["K"] = 1e6
+    base.update(start or {})
+    base.update(fixed or {})
+    fit_k_start = "K" not in (start or {}) and "K" not in (fixed or {})
+    if fit_k_start:
+        w0, _, _ = wheel_forces(th1, i, _soil(base), wheel, base["c1"], base["c2"], nodes=nodes)
+        ratio = np.median(W / np.maximum(w0, 1e-9))
+        base["K"] = float(np.clip(base["K"] * ratio, 1e4, 1e9))
+    if "n" in free and "n" not in (start or {}):
+        # W ~ K theta1^(2n+1) roughly: the slope of ln W on ln theta1 starts n.
+        slope = np.polyfit(np.log(th1), np.log(W), 1)[0]
+        base["n"] = float(np.clip((slope - 1.0) / 2.0, 0.1, 1.9))
+        if fit_k_start:
+            w0, _, _ = wheel_forces(th1, i, _soil(base), wheel, base["c1"], base["c2"], nodes=nodes)
+            base["K"] = float(np.clip(base["K"] * np.median(W / np.maximum(w0, 1e-9)), 1e4, 1e9))
+    return base
+
+
+def _covariance(J: np.ndarray, scale: float) -> tuple[np.ndarray, float]:
+    """Parameter covariance (fit units) from the Jacobian of the scaled residuals, times
+    ``scale`` (residual variance x AR(1) inflation), and the condition number of the
+    column-normalised Jacobian."""
+    n_p = J.shape[1]
+    col = np.sqrt(np.sum(J * J, axis=0))
+    col[col == 0] = 1.0
+    Js = J / col
+    cond = float(np.linalg.cond(Js))
+    try:
+        cov_s = np.linalg.pinv(Js.T @ Js)
+        cov = cov_s / np.outer(col, col) * scale
+    except np.linalg.LinAlgError:
+        cov = np.full((n_p, n_p), np.nan)
+    return cov, cond
+
+
+def _fit_warnings(free: tuple[str, ...], x: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                  corr: np.ndarray, values: dict[str, float], stderr: dict[str, float],
+                  cond: float, use_dp: bool) -> list[str]:
+    """What the user should know about a fit: parameters that trade off or sit at a bound,
+    c1/c2 without drawbar pull, a poorly determined c, an ill-conditioned problem."""
     warnings: list[str] = []
     for a, p in enumerate(free):
         for b in range(a + 1, len(free)):
@@ -330,12 +368,7 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
                         "vary slip and load more")
     if cond > 1e6:
         warnings.append(f"ill-conditioned fit (condition number {cond:.3g})")
-    return WongReeceEstimate(params=values, ci=ci, stderr=stderr, correlation=correlation,
-                             fitted=free, outputs=outputs, rmse=rmse, noise_scale=scales,
-                             n_samples=n_s, condition_number=cond, ar1_rho=rho,
-                             variance_inflation=inflation, warnings=warnings,
-                             success=bool(sol.success), nfev=nfev,
-                             start={p: float(base[p]) for p in PARAMS}, balance_slope=slope)
+    return warnings
 
 
 def _report(name: str, v: float) -> str:

@@ -1,5 +1,6 @@
 """Figures: running estimate convergence (chapter Fig. 8) and predicted vs measured DP
-against slip (chapter Fig. 9). PNG, headless (Agg)."""
+against slip (chapter Fig. 9). PNG, pyplot-free (terrainctl/plotting.py), drawn from the
+estimates and predictions the caller already computed."""
 
 from __future__ import annotations
 
@@ -8,30 +9,18 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ..plotting import save_png, subplots
 from .linearized import RunningEstimate
 
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _save(fig, path: Path) -> Path:
-    from ..io.atomic import atomic_path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=90)
-    return path
+DPI = 90
 
 
 def convergence_plot(run: RunningEstimate, path: str | Path, *, truth_c: Optional[float] = None,
                      truth_phi: Optional[float] = None, batch_c: Optional[float] = None,
                      batch_phi: Optional[float] = None, title: str = "") -> Path:
     """c (kPa) and phi (deg) of each sliding-window estimate against the window's last sample."""
-    plt = _plt()
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 4.8), sharex=True)
+    fig, axes = subplots(6.4, 4.8, 2, 1, sharex=True)
+    a1, a2 = axes[:, 0]
     x = run.end_index
     a1.plot(x, run.c / 1e3, lw=0.6, color="tab:blue", alpha=0.5, label=f"sliding window of {run.window}")
     a2.plot(x, np.degrees(run.phi), lw=0.6, color="tab:blue", alpha=0.5)
@@ -54,16 +43,14 @@ def convergence_plot(run: RunningEstimate, path: str | Path, *, truth_c: Optiona
     a1.legend(fontsize=7, loc="upper right")
     a1.set_title(title or "Linearized estimate over sliding windows", fontsize=9)
     fig.tight_layout()
-    out = _save(fig, Path(path))
-    plt.close(fig)
-    return out
+    return save_png(fig, path, DPI)
 
 
 def drawbar_plot(slip: np.ndarray, dp_measured: np.ndarray, predictions: Sequence[tuple[str, np.ndarray]],
                  path: str | Path, *, title: str = "") -> Path:
     """Measured DP and each predicted DP (N) against slip."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig, axes = subplots(6.4, 4.0)
+    ax = axes[0, 0]
     ax.scatter(slip, dp_measured, s=4, color="k", alpha=0.5, label="measured")
     colors = ("tab:red", "tab:blue", "tab:green", "tab:orange")
     for k, (name, dp) in enumerate(predictions):
@@ -74,6 +61,4 @@ def drawbar_plot(slip: np.ndarray, dp_measured: np.ndarray, predictions: Sequenc
     ax.legend(fontsize=7, markerscale=3)
     ax.set_title(title or "Predicted and measured drawbar pull", fontsize=9)
     fig.tight_layout()
-    out = _save(fig, Path(path))
-    plt.close(fig)
-    return out
+    return save_png(fig, path, DPI)

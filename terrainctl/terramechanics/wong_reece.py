@@ -37,14 +37,23 @@ DEFAULT_NODES = 24
 
 SoilLike = Union[Soil, Mapping[str, Any]]
 
-_GL_CACHE: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _leggauss01(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights of order ``m`` on [0, 1] (read-only)."""
+    x, w = np.polynomial.legendre.leggauss(m)
+    x, w = (x + 1.0) / 2.0, w / 2.0
+    x.flags.writeable = w.flags.writeable = False
+    return x, w
+
+
+# The default order is a constant table (leggauss costs ~0.6 ms, as much as a forward pass over
+# a thousand samples); another order is computed when asked for, and not kept.
+_GL_DEFAULT = _leggauss01(DEFAULT_NODES)
 
 
 def _gauss(m: int) -> tuple[np.ndarray, np.ndarray]:
-    if m not in _GL_CACHE:
-        x, w = np.polynomial.legendre.leggauss(m)
-        _GL_CACHE[m] = ((x + 1.0) / 2.0, w / 2.0)   # nodes/weights on [0, 1]
-    return _GL_CACHE[m]
+    return _GL_DEFAULT if m == DEFAULT_NODES else _leggauss01(m)
 
 
 def soil_params(soil: SoilLike) -> dict[str, Any]:
@@ -142,12 +151,13 @@ def contact_sums(theta1: Any, slip: Any, wheel: Wheel, c1: Any, c2: Any, n: Any,
     rs = flat(r if shear_radius is None else shear_radius)
     nn, kk, cc1, cc2 = flat(n), flat(k), flat(c1), flat(c2)
     out = np.empty((8, size))
+    x, w = _gauss(nodes)
     # Blocks of CHUNK samples keep the (samples x nodes) temporaries in cache: ~2.5x faster
     # than one pass over 10 000 samples.
     for lo in range(0, size, CHUNK):
         sl = slice(lo, min(lo + CHUNK, size))
         out[:, sl] = _sums_flat(th1[sl], i[sl], th2[sl], rs[sl], nn[sl], kk[sl], cc1[sl],
-                                cc2[sl], r, nodes)
+                                cc2[sl], r, x, w)
     return ContactSums(*out, rs=rs, n=nn, radius=r, width=b, shape=tuple(shape))
 
 
@@ -175,9 +185,9 @@ def forces_from_sums(sums: ContactSums, k_c: Any, k_phi: Any, c: Any, phi: Any,
 
 def _sums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray, n: np.ndarray,
                kk: np.ndarray, c1: np.ndarray, c2: np.ndarray, r: float,
-               nodes: int) -> np.ndarray:
+               x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The eight contact sums of one block of samples; ``x``, ``w`` the quadrature on [0, 1]."""
     thm = np.clip((c1 + c2 * i) * th1, th2, th1)
-    x, w = _gauss(nodes)
     # Front [theta_m, theta1] and rear [theta2, theta_m] on one (size, 2m) grid.
     front = thm[:, None] + (th1 - thm)[:, None] * x[None, :]
     rear = th2[:, None] + (thm - th2)[:, None] * x[None, :]
