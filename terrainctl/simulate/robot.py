@@ -15,7 +15,10 @@ terrain. The chain, per sample on a uniform grid at ``rate_hz``:
    speeds are quantized through encoder ticks;
 5. IMU: gyro (bias, noise), accelerometer (speed change, centripetal, terrain vibration);
 6. optional effects (``effects=[(name, {param: value})]``), each documented in
-   docs/simulate-robot.md with its equation.
+   docs/simulate-robot.md with its equation and implemented as one small function in
+   robot_effects.py, applied at its stage of the chain.
+
+The manoeuvre programmes and the truth intervals they give are in manoeuvres.py.
 """
 
 from __future__ import annotations
@@ -151,7 +154,7 @@ def resolve_terrain(name: str) -> TerrainParams:
 
 
 @dataclass(frozen=True)
-class _Motion:
+class _Kinematics:
     """Commands (at the command rate) and the robot's true motion (on the simulation grid)."""
     t: np.ndarray
     dt: float
@@ -198,7 +201,7 @@ def _check(rp: RobotParams, speeds: list[float], rate_hz: float, amplitude: floa
         raise UsageError("VFR periods must be > 0 and the period step >= 0")
 
 
-def _motion(prog: Programme, rp: RobotParams, rate_hz: float) -> _Motion:
+def _kinematics(prog: Programme, rp: RobotParams, rate_hz: float) -> _Kinematics:
     """Steps 1-2: the command at the command rate and resolution, held between commands, and
     the rate tracking (second-order low-pass at the robot's bandwidth)."""
     n = int(round(prog.end_s * rate_hz))
@@ -214,7 +217,7 @@ def _motion(prog: Programme, rp: RobotParams, rate_hz: float) -> _Motion:
     w = signal.lfilter(bz, az, cmd_q[hold_idx])
     a_v = np.exp(-dt / rp.speed_tau_s)
     v = signal.lfilter([1 - a_v], [1, -a_v], cmd_v[hold_idx], zi=[0.0])[0]  # starts from standstill
-    return _Motion(t, dt, cmd_t, cmd_q, cmd_v, w, np.maximum(v, 0.0), cmd_f[hold_idx])
+    return _Kinematics(t, dt, cmd_t, cmd_q, cmd_v, w, np.maximum(v, 0.0), cmd_f[hold_idx])
 
 
 def _hysteresis_drop(aw: np.ndarray, dt: float) -> np.ndarray:
@@ -251,7 +254,7 @@ def _breakaway(aw: np.ndarray, v: np.ndarray, dt: float, current: float) -> np.n
     return np.where(moving & (still_len >= 0.5), current * np.exp(-since / 0.3), 0.0)
 
 
-def _motor_current(m: _Motion, rp: RobotParams, tp: TerrainParams,
+def _motor_current(m: _Kinematics, rp: RobotParams, tp: TerrainParams,
                    eff: dict[str, dict[str, Any]]) -> np.ndarray:
     """Step 3: the terrain's MCR curve with hysteresis and breakaway, plus the additive terms
     of the effects at the "current" stage (A, the mean of the two sides)."""
@@ -265,7 +268,7 @@ def _motor_current(m: _Motion, rp: RobotParams, tp: TerrainParams,
     return at_stage(eff, "current", current, Motion(m.w, m.dt, scale))
 
 
-def _sides(m: _Motion, rp: RobotParams, eff: dict[str, dict[str, Any]],
+def _sides(m: _Kinematics, rp: RobotParams, eff: dict[str, dict[str, Any]],
            current: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Motor temperature (first-order thermal model from the winding losses), the torque stage
     (K_t falls when hot), and the current per side (the outer side, right on a left turn,
@@ -283,7 +286,7 @@ def _sides(m: _Motion, rp: RobotParams, eff: dict[str, dict[str, Any]],
     return temp, left, right
 
 
-def _wheels(m: _Motion, rp: RobotParams, tp: TerrainParams, end_s: float, rate_hz: float,
+def _wheels(m: _Kinematics, rp: RobotParams, tp: TerrainParams, end_s: float, rate_hz: float,
             currents: tuple[np.ndarray, np.ndarray], noise_scale: float,
             rngs: dict[str, np.random.Generator]) -> _Wheels:
     """Step 4: encoders (w_odo misses the skid, s > 0, or overshoots on slip, s < 0; wheel
@@ -310,7 +313,7 @@ def _wheels(m: _Motion, rp: RobotParams, tp: TerrainParams, end_s: float, rate_h
                    cl, cr, float(cur_noise))
 
 
-def _imu(m: _Motion, rp: RobotParams, tp: TerrainParams, eff: dict[str, dict[str, Any]],
+def _imu(m: _Kinematics, rp: RobotParams, tp: TerrainParams, eff: dict[str, dict[str, Any]],
          noise_scale: float, rngs: dict[str, np.random.Generator]) -> dict[str, np.ndarray]:
     """Step 5: gyro (bias, noise) and accelerometer (speed change, centripetal, terrain
     vibration scaled by sqrt(v / 0.1 m/s)); the draws of each stream keep their order."""
@@ -326,7 +329,7 @@ def _imu(m: _Motion, rp: RobotParams, tp: TerrainParams, eff: dict[str, dict[str
             "accel_z": GRAVITY + vib_rng.normal(0.0, vib + 0.02, n)}
 
 
-def _log(run: str, m: _Motion, imu: dict[str, np.ndarray], wh: _Wheels, housekeeping:
+def _log(run: str, m: _Kinematics, imu: dict[str, np.ndarray], wh: _Wheels, housekeeping:
          dict[str, np.ndarray], t_imu: np.ndarray, drops: Any, rp: RobotParams,
          tp: TerrainParams) -> Log:
     log = Log({}, format="simulated", paths=[], run=run)
@@ -369,7 +372,7 @@ def _by_speed(prog: Programme, speeds: list[float], rp: RobotParams, tp: Terrain
     return groups
 
 
-def _truth(prog: Programme, m: _Motion, wh: _Wheels, rp: RobotParams, tp: TerrainParams,
+def _truth(prog: Programme, m: _Kinematics, wh: _Wheels, rp: RobotParams, tp: TerrainParams,
            eff: dict[str, dict[str, Any]], run: dict[str, Any], clock_offset: float,
            drops: Any) -> dict[str, Any]:
     """The answers (``<log>.truth.json``); ``run`` holds the arguments of simulate_robot."""
@@ -437,7 +440,7 @@ def simulate_robot(manoeuvre: str = "vfr", robot: str = "p2at", terrain: str = "
             zip(STREAMS, np.random.SeedSequence(seed).spawn(len(STREAMS)))}
 
     prog = programme(manoeuvre, speeds, amplitude, duration, vfr, hold_s, steps)
-    m = _motion(prog, rp, rate_hz)
+    m = _kinematics(prog, rp, rate_hz)
     temp, cur_l, cur_r = _sides(m, rp, eff, _motor_current(m, rp, tp, eff))
     noise_scale = at_stage(eff, "noise", 1.0)
     wh = _wheels(m, rp, tp, prog.end_s, rate_hz, (cur_l, cur_r), noise_scale, rngs)

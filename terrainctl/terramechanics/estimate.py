@@ -269,7 +269,7 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
     rho = float(np.clip(_lag1(r, gid), 0.0, 0.98))
     inflation = (1 + rho) / (1 - rho)
     s2 = float(r @ r) / max(n_res - n_p, 1)
-    cov, cond = _covariance(J, s2 * inflation)
+    cov, cond = _covariance(J, s2, inflation)
     sd_fit = np.sqrt(np.maximum(np.diag(cov), 0.0))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(sd_fit, sd_fit)
@@ -327,9 +327,9 @@ def _start_values(W: np.ndarray, T: np.ndarray, th1: np.ndarray, i: np.ndarray, 
     return base
 
 
-def _covariance(J: np.ndarray, scale: float) -> tuple[np.ndarray, float]:
-    """Parameter covariance (fit units) from the Jacobian of the scaled residuals, times
-    ``scale`` (residual variance x AR(1) inflation), and the condition number of the
+def _covariance(J: np.ndarray, s2: float, inflation: float) -> tuple[np.ndarray, float]:
+    """Parameter covariance (fit units) from the Jacobian of the scaled residuals, times the
+    residual variance ``s2`` and the AR(1) ``inflation``, and the condition number of the
     column-normalised Jacobian."""
     n_p = J.shape[1]
     col = np.sqrt(np.sum(J * J, axis=0))
@@ -338,7 +338,7 @@ def _covariance(J: np.ndarray, scale: float) -> tuple[np.ndarray, float]:
     cond = float(np.linalg.cond(Js))
     try:
         cov_s = np.linalg.pinv(Js.T @ Js)
-        cov = cov_s / np.outer(col, col) * scale
+        cov = cov_s / np.outer(col, col) * s2 * inflation
     except np.linalg.LinAlgError:
         cov = np.full((n_p, n_p), np.nan)
     return cov, cond
