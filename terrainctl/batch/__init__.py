@@ -1,6 +1,7 @@
 """Batch execution of terrainctl commands over many logs: local processes or Dask.
 
-Orchestration only: each job runs the ordinary command in-process and keeps its JSON result.
+Orchestration only: each job runs its command's ``run_<name>`` (terrainctl.commands) in-process
+and keeps the result's JSON document.
 """
 
 from .plan import COMMANDS, Inputs, Job, collect_inputs, is_up_to_date, plan_jobs

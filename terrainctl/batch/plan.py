@@ -22,7 +22,7 @@ import re
 import stat
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable
+from typing import Any, Iterable
 
 from ..errors import InputError, UsageError
 from ..io import group_runs
@@ -40,9 +40,14 @@ class Job:
     args: tuple[str, ...]       # the command's own options, passed through unchanged
     output: str | None = None   # per-log output file (None: results only on stdout/table)
     result_file: str | None = None  # where the command's JSON result is kept for resuming
+    # The command's options dataclass (commands/), parsed from argv() by the CLI when it plans
+    # the batch; or (exit code, message) when argv() does not parse into options.
+    options: Any = None
+    refused: tuple[int, str] | None = None
 
     def argv(self) -> list[str]:
-        """The command line run in-process (always with --json: the result is the JSON)."""
+        """The job's command line (with --json: the result is its JSON document), parsed
+        into ``options`` by the CLI."""
         # "{log}" in an option value becomes this run's key: per-log plot folders, feature files.
         # An input named like an option ("-dash.csv") is passed as "./-dash.csv".
         inputs = [f"./{p}" if p.startswith("-") else p for p in self.inputs]

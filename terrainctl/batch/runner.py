@@ -185,7 +185,7 @@ def run_dask(jobs: list[Job], scheduler: str | None, workers: int,
         raise UsageError(f"--executor dask needs the 'distributed' package ({exc})") from None
     cluster = None
     if not scheduler or scheduler == "local":
-        # One thread per worker: jobs capture sys.stdout, which threads would have to share.
+        # One thread per worker: the warning filters a job sets are shared by a process's threads.
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None)
         client = Client(cluster)

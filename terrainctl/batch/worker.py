@@ -1,17 +1,20 @@
-"""Run one job in this process: the command's Typer function, stdout (its JSON) captured.
+"""Run one job in this process: the command's ``run_<name>`` from the commands layer.
 
 No Python start-up per log: a worker process imports terrainctl once and then runs job after
-job, which keeps the batch layer's cost per log to a few milliseconds.
+job, which keeps the batch layer's cost per log to a few milliseconds. The job carries its
+options dataclass (built by the CLI's parser when the batch was planned) or the refusal of
+its options; the result's JSON document is what ``COMMAND --json`` prints, stored and parsed
+the same way. A job's warnings and messages stay off the batch's stderr, as they always did:
+the warnings about damaged input reach the table through the result (a log's ``warnings``).
 """
 
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import os
-import threading
 import time
+import warnings
 from typing import Any
 
 from .plan import Job, is_up_to_date, resume_key
@@ -20,34 +23,17 @@ OK = "ok"
 FAILED = "failed"
 SKIPPED = "skipped"
 
-# sys.stdout/sys.stderr are process-wide: two jobs in threads of one process (a threaded
-# Dask worker) take turns rather than mixing their output.
-_CAPTURE_LOCK = threading.Lock()
-_COMMAND = None
-
-
-def _command():
-    global _COMMAND
-    if _COMMAND is None:
-        os.environ.setdefault("MPLBACKEND", "Agg")
-        import typer.main
-
-        from ..cli.main import app
-        _COMMAND = typer.main.get_command(app)
-    return _COMMAND
-
 
 def warm_up() -> None:
-    """Import everything a job needs (pool initializer: the cost is paid once per worker)."""
-    _command()
+    """Import the commands layer and what reading a log needs (pool initializer: the cost is
+    paid once per worker, and forked workers inherit it)."""
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    import importlib
 
-
-def _error_line(stderr_text: str) -> str:
-    lines = [ln.strip() for ln in stderr_text.splitlines() if ln.strip()]
-    for ln in reversed(lines):
-        if ln.startswith("terrainctl: error:"):
-            return ln[len("terrainctl: error:"):].strip()
-    return lines[-1] if lines else ""
+    from .. import commands
+    from .. import io as _io  # noqa: F401 - imported for its cost, not its names
+    for mod in commands.MODULES.values():
+        importlib.import_module(f"{commands.__name__}.{mod}")
 
 
 def _load_previous(job: Job) -> Any:
@@ -64,8 +50,34 @@ def base_record(job: Job) -> dict[str, Any]:
             "output": job.output, "result": None}
 
 
+def _execute(job: Job) -> tuple[int, str | None, str | None]:
+    """(exit code, error line, JSON text of the result) of running the job's command."""
+    from ..commands import error_of, execute, json_text
+    from ..commands.base import printable
+    if job.refused is not None:
+        code, message = job.refused
+        return code, message, None
+    if job.options is None:
+        return 2, "no options for this job (plan it with `terrainctl batch`)", None
+    try:
+        # record=True: a job's warnings are not printed (a threaded Dask worker shares them).
+        with warnings.catch_warnings(record=True):
+            warnings.simplefilter("always")
+            result = execute(job.command, job.options)
+    except KeyboardInterrupt:
+        return 130, "interrupted", None
+    except Exception as exc:  # noqa: BLE001 - a failing log is a record, never an exception
+        message, code = error_of(exc)
+        return code, printable(message), None
+    code = int(getattr(result, "exit_code", 0) or 0)
+    if code:
+        return code, None, None
+    return 0, None, json_text(result)
+
+
 def run_job(job: Job, force: bool = False) -> dict[str, Any]:
-    """Run ``job`` and return its record (never raises for a failing log)."""
+    """Run ``job`` and return its record (never raises for a failing log; a termination
+    signal, Interrupted, stops the batch)."""
     rec = base_record(job)
     # The key is taken before the run: an input changing meanwhile makes the stored key stale.
     key = resume_key(job) if job.key_file is not None else None
@@ -75,36 +87,19 @@ def run_job(job: Job, force: bool = False) -> dict[str, Any]:
     if job.key_file is not None:
         with contextlib.suppress(FileNotFoundError):
             os.remove(job.key_file)     # an output being redone is not up to date meanwhile
-    cmd = _command()
     t0 = time.perf_counter()
-    out, err = io.StringIO(), io.StringIO()
-    with _CAPTURE_LOCK, contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = cmd.main(job.argv(), prog_name="terrainctl", standalone_mode=False)
-            code = 0 if code is None else int(code)
-        except SystemExit as exc:  # a command that exits the interpreter itself
-            code = exc.code if isinstance(exc.code, int) else 1
-        except Exception as exc:  # noqa: BLE001 - click usage errors and anything unexpected
-            code = getattr(exc, "exit_code", 1) or 1
-            msg = exc.format_message() if hasattr(exc, "format_message") else str(exc)
-            err.write(f"terrainctl: error: {type(exc).__name__}: {msg}\n")
+    code, error, text = _execute(job)
     rec["duration_s"] = time.perf_counter() - t0
     rec["exit_code"] = code
-    text = out.getvalue()
-    if code != 0:
-        rec.update(status=FAILED, error=_error_line(err.getvalue()) or f"exit code {code}")
+    if code != 0 or text is None:
+        rec.update(status=FAILED, error=error or f"exit code {code}")
         return rec
-    try:
-        result = json.loads(text) if text.strip() else None
-    except ValueError as exc:
-        rec.update(status=FAILED, exit_code=1, error=f"command printed invalid JSON ({exc})")
-        return rec
-    rec.update(status=OK, result=result)
+    rec.update(status=OK, result=json.loads(text))
     if job.result_file is not None:
         from ..errors import TerrainctlError
         from ..io.atomic import write_text_atomic
         try:
-            write_text_atomic(job.result_file, text if text.endswith("\n") else text + "\n")
+            write_text_atomic(job.result_file, text)
             if key is not None:
                 write_text_atomic(job.key_file, key + "\n")
         except TerrainctlError as exc:

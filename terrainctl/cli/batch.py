@@ -18,23 +18,16 @@ from typing import Any, Iterator, Optional
 
 import typer
 
-from ..errors import Interrupted, UsageError
+from ..errors import Interrupted, TerrainctlError, UsageError
 from .app import app
-from .common import handle_errors, info, to_jsonable
+from .common import _printable, handle_errors, info, to_jsonable
 
 
 def _split_passthrough(command: str, tokens: list[str]) -> tuple[list[str], list[str]]:
     """(the command's option tokens, input patterns) from the tokens batch did not parse."""
-    import typer.main
-
-    from .main import app as root_app
     from .naming import renamed_args
     tokens = renamed_args(command, tokens)  # old option spellings, as the commands accept them
-    # Typer ships its own click; only its duck-typed attributes are used here.
-    group = typer.main.get_command(root_app)
-    cmd = getattr(group, "commands", {}).get(command)
-    if cmd is None:
-        raise UsageError(f"unknown command {command!r}")
+    cmd = _command_of(command)
     takes_value: dict[str, bool] = {}
     for p in cmd.params:
         if getattr(p, "param_type_name", "") == "option":
@@ -69,6 +62,48 @@ def _split_passthrough(command: str, tokens: list[str]) -> tuple[list[str], list
             i += 1
         i += 1
     return opts, inputs
+
+
+# batch COMMAND -> (cli module, its function turning parsed parameters into the options dataclass)
+OPTION_BUILDERS = {"info": ("info", "info_options"), "fit": ("fit", "fit_options"),
+                   "classify": ("classify", "classify_options"),
+                   "diagnose": ("diagnose", "diagnose_options"), "report": ("report", "report_options")}
+
+
+def _command_of(command: str) -> Any:
+    import typer.main
+
+    from .main import app as root_app
+    # Typer ships its own click; only its duck-typed attributes are used here.
+    group = typer.main.get_command(root_app)
+    cmd = getattr(group, "commands", {}).get(command)
+    if cmd is None:
+        raise UsageError(f"unknown command {command!r}")
+    return cmd
+
+
+def with_options(jobs: list, command: str) -> list:
+    """Each job with its command's options dataclass, parsed from its command line by the
+    command's own option table (so a batch job reads its options exactly as the command
+    does); a job whose command line does not parse carries the refusal, and fails alone."""
+    import importlib
+    from dataclasses import replace
+    cmd = _command_of(command)
+    module, name = OPTION_BUILDERS[command]
+    build = getattr(importlib.import_module(f"{__package__}.{module}"), name)
+    out = []
+    for job in jobs:
+        try:
+            with cmd.make_context(command, job.argv()[1:]) as ctx:
+                out.append(replace(job, options=build(ctx.params)))
+        except TerrainctlError as exc:
+            out.append(replace(job, refused=(exc.exit_code, _printable(str(exc)))))
+        except Exception as exc:  # noqa: BLE001 - click's errors, duck-typed (Typer vendors click)
+            if not (hasattr(exc, "format_message") and isinstance(getattr(exc, "exit_code", None), int)):
+                raise
+            message = f"{type(exc).__name__}: {exc.format_message()}"
+            out.append(replace(job, refused=(exc.exit_code or 1, _printable(message))))
+    return out
 
 
 @app.command("batch", context_settings={"allow_extra_args": True, "ignore_unknown_options": True,
@@ -114,7 +149,7 @@ def batch_cmd(
         raise UsageError("no input logs (give globs/paths, --manifest FILE or '-' for stdin)")
     if table is not None and table.suffix.lower() != ".parquet":
         raise UsageError(f"--table {table}: must end in .parquet")
-    jobs = plan_jobs(found.runs, command, passthrough, out_dir)
+    jobs = with_options(plan_jobs(found.runs, command, passthrough, out_dir), command)
 
     inputs = [str(p) for run in found.runs for p in run]
     if manifest is not None:

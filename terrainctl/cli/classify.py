@@ -3,30 +3,21 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import typer
 
-from ..classify.modelfile import load_model_doc, save_model_doc
-from ..classify.pipeline import METHODS, SKIPPABLE, TrainedModel, TrainOptions, skip_reason, summary, train
+from ..classify.modelfile import save_model_doc
+from ..classify.pipeline import METHODS, TrainOptions, train
 from ..classify.tuning import tuning_cache
-from ..classify.evaluate import evaluate_segments
-from ..errors import NotEnoughDataError, UsageError
+from ..commands.classify import check_smooth, label_source
+from ..errors import UsageError
 from ..io import load_runs
 from .app import app
 from .common import JSON_OPT, PROFILE_OPT, emit_json, handle_errors, info
 from .common import STRICT_OPT
 
 LABEL_HELP = "Where labels come from: terrain (the terrain channel), sidecar (the simulator's .truth.json) or dirname (the parent folder, as in BorealTC)."
-
-
-def _label_source(value: str) -> str:
-    v = value.strip().lower()
-    if v in ("dirname", "dir", "folder"):
-        return "dirname"
-    if v not in ("terrain", "sidecar"):
-        raise UsageError(f"--label-from must be terrain, sidecar or dirname, got {value!r}")
-    return v
 
 
 def _floats(text: str, n: int, name: str) -> tuple[float, ...]:
@@ -37,11 +28,6 @@ def _floats(text: str, n: int, name: str) -> tuple[float, ...]:
     if len(vals) != n:
         raise UsageError(f"{name} expects {n} comma-separated numbers, got {text!r}")
     return vals
-
-
-def _check_smooth(smooth: Optional[float]) -> None:
-    if smooth is not None and not 0.0 < smooth < 1.0:
-        raise UsageError("--smooth is the probability of staying on the same terrain, in (0, 1)")
 
 
 @app.command("train")
@@ -79,10 +65,10 @@ def train_cmd(
         raise UsageError(f"--method must be one of {', '.join(METHODS)}")
     if mcr_classifier not in ("logistic", "rules"):
         raise UsageError("--mcr-classifier must be logistic or rules")
-    _check_smooth(smooth)
+    check_smooth(smooth)
     if frequency not in ("time", "spatial"):
         raise UsageError(f"--frequency must be time or spatial, got {frequency!r}")
-    opts = TrainOptions(method=method, label_from=_label_source(label_from), segment_s=segment,
+    opts = TrainOptions(method=method, label_from=label_source(label_from), segment_s=segment,
                         channels=tuple(c.strip() for c in channels.split(",") if c.strip()),
                         stats_channels=tuple(c.strip() for c in stats_channels.split(",") if c.strip()),
                         band_hz=_floats(band, 2, "--band"), spacing_hz=spacing, p=p, threshold=threshold,
@@ -169,42 +155,31 @@ def classify_cmd(
     json_out: bool = JSON_OPT,
 ) -> None:
     """Label each segment of each log with a terrain. Per side for TIC, with scores, "unknown" and a summary."""
-    model = TrainedModel.from_doc(load_model_doc(model_path))
-    _check_smooth(smooth)
-    if smooth is not None:
-        model.tunables["smooth"] = smooth
-    src = _label_source(label_from) if label_from else None
-    segments: list[dict] = []
-    skipped: list[dict] = []
-    for run in load_runs(logs, profile):
-        try:
-            segments += model.classify(run, src).segments()
-        except SKIPPABLE as exc:  # a run this method cannot use is reported, the others classified
-            skipped.append({"run": run.label, "reason": skip_reason(run, exc)})
-    if not segments:
-        raise NotEnoughDataError("no run could be classified" + (f" ({skipped[0]['run']}: {skipped[0]['reason']})"
-                                                                 if skipped else ""))
-    out: dict = {"model": str(model_path), "method": model.method, "segments": segments,
-                 "summary": summary([s["label"] for s in segments])}
-    if skipped:
-        out["skipped"] = skipped
-    if src:
-        ev = evaluate_segments(segments, model.labels)
-        out["evaluation"] = ev.to_dict()
+    from ..commands.classify import run_classify
+    res = run_classify(classify_options(locals()))
     if json_out:
-        emit_json(out)
+        emit_json(res)
         return
-    for s in skipped:
+    out, ev = res.doc, res.evaluation
+    for s in res.skipped:
         info(f"skipped {s['run']}: {s['reason']}")
     typer.echo(f"run\t{'start (s)':>9}\t{'end (s)':>9}\tside\tlabel")
-    for s in segments:
+    for s in out["segments"]:
         typer.echo(f"{s['run']}\t{s['start_s']:9.2f}\t{s['end_s']:9.2f}\t{s['side']}\t{s['label']}")
     typer.echo("summary: " + ", ".join(f"{k} {v:.1%}" for k, v in out["summary"].items()))
-    if src:
+    if ev is not None:
         typer.echo(ev.table())
         typer.echo(f"accuracy {ev.accuracy:.3f}  balanced {ev.balanced_accuracy:.3f}  unknown {ev.unknown_rate:.3f}")
         typer.echo("recall " + "  ".join(f"{k} {v['recall']:.3f}" for k, v in ev.per_class.items()
                                          if v["recall"] is not None))
+
+
+def classify_options(params: dict[str, Any]) -> Any:
+    """ClassifyOptions from the parsed parameters (by name: the command's, or batch's parse)."""
+    from ..commands.classify import ClassifyOptions
+    return ClassifyOptions(logs=tuple(params["logs"]), model_path=params["model_path"],
+                           label_from=params.get("label_from"), smooth=params.get("smooth"),
+                           profile=params.get("profile"), strict=bool(params.get("strict")))
 
 
 @app.command("identify-vehicle")

@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import typer
 
-from ..errors import UsageError
 from .app import app
 from .common import JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_errors, info
 from .common import STRICT_OPT
 
-MODELS = ("soil", "drawbar", "mcr")
+from ..commands.diagnose import MODELS
 
 
 def _pct(x: Optional[float]) -> str:
@@ -144,56 +143,37 @@ def diagnose_cmd(
     msg_dir: Optional[Path] = MSG_DIR_OPT,
 ) -> None:
     """Compare a model with measurements; name the missing effect. Shows where the model fails."""
-    if model not in MODELS:
-        raise UsageError(f"--model must be one of {', '.join(MODELS)}, not {model!r}")
-    if bootstrap < 0 or replicates < 1 or max_steps < 1:
-        raise UsageError("--bootstrap must be >= 0, --replicates and --max-steps >= 1")
-    files = [str(f) for f in (effects_file or [])]
-    if selftest:
-        from ..diagnose.selftest import run_selftest
-        rep = run_selftest(model, replicates=replicates, seed=seed, effects_files=files,
-                           progress=None if json_out else info)
-        if json_out:
-            emit_json(rep)
-        else:
-            typer.echo(rep.text())
-        if not rep.passed:
-            raise typer.Exit(1)   # a rate missed its target (docs/diagnose.md, --selftest)
-        return
-    if not logs:
-        raise UsageError("give at least one log (or --selftest)")
-    from ..diagnose.expr import parse_term
-    for text in with_term or []:
-        parse_term(text)   # syntax errors before the logs are loaded
-    from ..diagnose import diagnose
-    from ..io import load_runs
-    runs = load_runs(logs, profile, msg_dir)
-    kw = {}
-    if (known or pressure_sinkage) and model != "soil":
-        raise UsageError("--known and --pressure-sinkage apply to --model soil only")
-    if model in ("soil", "drawbar"):
-        kw = dict(soil=soil, wheel_radius=wheel_radius, wheel_width=wheel_width)
-        if model == "soil":
-            from .fit import _known_option
-            kw["known"] = _known_option(pressure_sinkage, known)
-        if torque_constant is not None:
-            kw.update(torque_constant=torque_constant, current_offset=current_offset)
     import sys
-    # Progress on stderr only on a terminal (a pipe or a test gets the results alone).
-    say = (lambda m: info(f"diagnose: {m} ...")) if sys.stderr.isatty() else None
-    res = diagnose(runs, model, with_=list(with_ or []), effects_files=files, bootstrap=bootstrap,
-                   seed=seed, max_steps=max_steps, exact_cv=exact_cv, progress=say,
-                   with_terms=list(with_term or []), propose=propose, **kw)
-    d = res.to_dict()
-    if plot is not None:
-        from ..diagnose.plots import write_plots
-        paths = write_plots(res, plot)
-        d["plots"] = [str(p) for p in paths]
-        info(f"wrote {len(paths)} figure(s) to {plot}")
-    if json_out:
-        emit_json(d)
+
+    from ..commands.diagnose import run_diagnose
+    opts = diagnose_options(locals())
+    if selftest:
+        progress = None if json_out else info
     else:
-        _print_human(d)
+        # Progress on stderr only on a terminal (a pipe or a test gets the results alone).
+        progress = (lambda m: info(f"diagnose: {m} ...")) if sys.stderr.isatty() else None
+    res = run_diagnose(opts, say=info, progress=progress)
+    if json_out:
+        emit_json(res)
+    elif res.selftest is not None:
+        typer.echo(res.selftest.text())
+    else:
+        _print_human(res.doc)
+    if res.exit_code:
+        raise typer.Exit(res.exit_code)
+
+
+def diagnose_options(params: dict[str, Any]) -> Any:
+    """DiagnoseOptions from the parsed parameters (by name: the command's, or batch's parse)."""
+    from ..commands.diagnose import DiagnoseOptions
+    names = ("model", "propose", "plot", "bootstrap", "selftest", "replicates", "seed", "soil",
+             "known", "pressure_sinkage", "wheel_radius", "wheel_width", "torque_constant",
+             "current_offset", "max_steps", "exact_cv", "profile", "strict", "msg_dir")
+    return DiagnoseOptions(logs=tuple(params.get("logs") or ()),
+                           with_=tuple(params.get("with_") or ()),
+                           effects_file=tuple(params.get("effects_file") or ()),
+                           with_term=tuple(params.get("with_term") or ()),
+                           **{n: params[n] for n in names})
 
 
 @app.command("effects")

@@ -8,7 +8,6 @@ from typing import Optional
 
 import typer
 
-from ..errors import UsageError
 from .app import app
 from .common import MSG_DIR_OPT, PROFILE_OPT, handle_errors, info
 from .common import STRICT_OPT
@@ -26,26 +25,10 @@ def export_cmd(
     strict: bool = STRICT_OPT,
 ) -> None:
     """Write the channels aligned on one time base. No extrapolation; gaps are left as NaN."""
-    from ..io import load_log
-    from ..io.atomic import atomic_path
-    log = load_log(logs, profile, msg_dir, strict=strict)
-    names = [c.strip() for c in channels.split(",") if c.strip()] if channels else \
-        sorted(n for n, c in log.channels.items() if not c.is_label)
-    labels = [n for n in names if log.channels.get(n) is not None and log.channels[n].is_label]
-    if rate is not None and rate <= 0:
-        raise UsageError("--rate must be positive")
-    numeric = [n for n in names if n not in labels]
-    df = log.aligned(numeric, rate_hz=rate, optional=labels) if numeric else log.aligned(names, rate_hz=rate)
-    df = df[["t"] + names]
-    if str(output) == "-":
-        df.to_csv(sys.stdout, index=False)
-        return
-    suffix = output.suffix.lower()
-    if suffix not in (".parquet", ".csv"):
-        raise UsageError(f"{output}: output must end in .parquet or .csv")
-    with atomic_path(output) as tmp:
-        if suffix == ".parquet":
-            df.to_parquet(tmp, index=False)
-        else:
-            df.to_csv(tmp, index=False)
-    info(f"wrote {output} ({len(df)} rows, {len(names)} channels)")
+    from ..commands.export import ExportOptions, run_export
+    res = run_export(ExportOptions(logs=tuple(logs), output=output, channels=channels, rate=rate,
+                                   profile=profile, msg_dir=msg_dir, strict=strict))
+    if res.table is not None:
+        res.table.to_csv(sys.stdout, index=False)
+    for line in res.messages:
+        info(line)

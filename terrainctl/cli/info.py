@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import typer
 
@@ -23,10 +23,8 @@ def info_cmd(
     strict: bool = STRICT_OPT,
 ) -> None:
     """Show what a log holds. Format, duration, topics, mapped channels (unit, count, rate, span, NaNs), time base, warnings."""
-    from ..io import load_log
-    from ..io.summary import summarize
-    log = load_log(logs, profile, msg_dir, strict=strict)
-    s = summarize(log)
+    from ..commands.info import run_info
+    s = run_info(info_options(locals())).doc
     if json_out:
         emit_json(s)
         return
@@ -47,6 +45,13 @@ def info_cmd(
     con.print(ct)
     for w in s["warnings"]:
         con.print(f"[yellow]warning:[/yellow] {w}")
+
+
+def info_options(params: dict[str, Any]) -> Any:
+    """InfoOptions from the parsed parameters (by name: the command's, or batch's parse)."""
+    from ..commands.info import InfoOptions
+    return InfoOptions(logs=tuple(params["logs"]), profile=params.get("profile"),
+                       msg_dir=params.get("msg_dir"), strict=bool(params.get("strict")))
 
 
 def _fmt(x: float | None) -> str:

@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import typer
 
-from ..errors import UsageError
-from ..io import load_runs
 from .app import app
 from .common import JSON_OPT, MSG_DIR_OPT, PROFILE_OPT, emit_json, handle_errors, info
 from .common import STRICT_OPT
@@ -36,30 +34,24 @@ def report_cmd(
     force: bool = typer.Option(False, "--force", help="Replace an earlier --markdown report folder."),
 ) -> None:
     """Write an HTML report of the analyses the data allow. Data overview, MCR curves, c and phi, drawbar pull, classification, diagnose."""
-    from ..report import ReportOptions, build_report, write_html, write_markdown
-    from ..report.build import validate
-
-    if output.suffix.lower() not in (".html", ".htm"):
-        raise UsageError(f"{output}: the report must end in .html")
-    opts = ReportOptions(models=tuple(model) if model else None, classifier=classifier,
-                         diagnose_models=tuple(diagnose or ()), with_effects=tuple(with_effects or ()),
-                         title=title, wheel_radius=wheel_radius, wheel_width=wheel_width,
-                         calibration=calibration)
-    if label_from is not None:
-        from .classify import _label_source
-        opts.extra["label_from"] = _label_source(label_from)
-    validate(opts)
-    runs = load_runs(logs, profile, msg_dir)
-    report = build_report(runs, opts)
-    write_html(report, output)
-    if markdown is not None:
-        write_markdown(report, markdown, replace=force)
-    nfig = sum(len(s.all_figures()) for s in report.sections)
+    from ..commands.report import run_report
+    res = run_report(report_options(locals()))
     if json_out:
-        emit_json({"output": str(output), "markdown": str(markdown) if markdown else None,
-                   **report.to_dict()})
-    info(f"wrote {output} ({len(report.sections)} sections, {nfig} figures)"
-         + (f" and {markdown}/report.md" if markdown else ""))
-    for s in report.sections:
-        if s.note and s.status != "ok":
-            info(f"  {s.title}: {s.note}")
+        emit_json(res)
+    for line in res.messages:
+        info(line)
+
+
+def report_options(params: dict[str, Any]) -> Any:
+    """ReportCommandOptions from the parsed parameters (by name: the command's, or batch's)."""
+    from ..commands.report import ReportCommandOptions
+    return ReportCommandOptions(
+        logs=tuple(params["logs"]), output=params["output"],
+        analyses=tuple(params["model"]) if params.get("model") else None,
+        classifier=params.get("classifier"), label_from=params.get("label_from"),
+        diagnose=tuple(params.get("diagnose") or ()),
+        with_effects=tuple(params.get("with_effects") or ()), calibration=params.get("calibration"),
+        markdown=params.get("markdown"), title=params.get("title") or "",
+        wheel_radius=params.get("wheel_radius"), wheel_width=params.get("wheel_width"),
+        profile=params.get("profile"), strict=bool(params.get("strict")),
+        msg_dir=params.get("msg_dir"), force=bool(params.get("force")))

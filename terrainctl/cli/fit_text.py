@@ -1,40 +1,19 @@
-"""`terrainctl fit --model mcr`: MCR curves, noise and slip features of turning logs."""
+"""Text output of `terrainctl fit` (the results come from commands/fit.py)."""
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
+from typing import Any
 
-import pandas as pd
-
-from ..errors import UsageError
-from ..io.atomic import atomic_path
-from ..log import Log
-from ..mcr.analysis import McrResult, analyze_mcr
-from .common import emit_json, info, stdout_console
-from .fit import FitOptions
-
-
-def write_table(df: pd.DataFrame, path: Path) -> None:
-    """Parquet for .parquet/.pq, CSV otherwise."""
-    suffix = path.suffix.lower()
-    with atomic_path(path) as tmp:
-        if suffix in (".parquet", ".pq"):
-            df.to_parquet(tmp, index=False)
-        else:
-            df.to_csv(tmp, index=False)
-
-
-def log_table_path(path: Path) -> Path:
-    """features.parquet -> features.logs.parquet (the per-log table beside the per-segment one)."""
-    return path.with_name(f"{path.stem}.logs{path.suffix or '.csv'}")
+from .common import stdout_console
 
 
 def _fmt(x: float, nd: int = 3) -> str:
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{nd}f}"
 
 
-def _print_human(res: McrResult) -> None:
+def print_mcr(res: Any) -> None:
+    """``res``: the mcr.analysis.McrResult of the fit."""
     console = stdout_console()
 
     class _Plain:
@@ -82,26 +61,32 @@ def _print_human(res: McrResult) -> None:
                       + ("" if ex.get("identifiable", True) else " [not identified]"))
 
 
-MAX_PLOTTED_RUNS = 6   # segment figures for the first runs
+def print_soil(out: dict[str, Any], method: str, theta_m: str) -> None:
+    con = stdout_console()
+    con.print(f"soil fit ({out['estimator']}) on {out['n_samples']} samples, wheel r={out['wheel']['radius']:g} m b={out['wheel']['width']:g} m")
+    con.print(f"  c   = {out['c_kpa']:.3f} kPa   95% CI [{out['ci']['c_kpa'][0]:.3f}, {out['ci']['c_kpa'][1]:.3f}]")
+    con.print(f"  phi = {out['phi_deg']:.2f} deg   95% CI [{out['ci']['phi_deg'][0]:.2f}, {out['ci']['phi_deg'][1]:.2f}]")
+    con.print(f"  condition number {out['condition_number']:.3g}")
+    if method == "wong-reece":
+        for k, v in out["params"].items():
+            if k not in ("c", "phi"):
+                con.print(f"  {k:3s} = {v['value']:.4g} {v['unit']}{'' if v['fitted'] else ' (fixed)'}")
+        con.print(f"  linearized ({theta_m}) for comparison: c = {out['linearized']['c_kpa']:.3f} kPa, "
+                  f"phi = {out['linearized']['phi_deg']:.2f} deg")
+        for w in out["warnings"]:
+            con.print(f"  warning: {w}")
+    if out.get("truth") is not None:
+        con.print(f"  truth (sidecar): c = {out['truth']['c_kpa']:.3f} kPa, phi = {out['truth']['phi_deg']:.2f} deg")
 
 
-def run_fit_mcr(runs: list[Log], opts: FitOptions) -> None:
-    if opts.side not in ("both", "l", "r"):
-        raise UsageError(f"--side must be both, l or r for --model mcr, not {opts.side!r}")
-    res = analyze_mcr(runs, side=opts.side)
-    for note in res.notes:
-        info(f"note: {note}")
-    if opts.features_out is not None:
-        out = Path(opts.features_out)
-        write_table(res.segment_table(), out)
-        write_table(res.log_table(), log_table_path(out))
-        info(f"wrote per-segment features to {out} and per-log features to {log_table_path(out)}")
-    if opts.plot_dir is not None:
-        from ..report.figures import write_figures
-        from ..report.mcr_figures import mcr_figures
-        paths = write_figures(mcr_figures(res, MAX_PLOTTED_RUNS, segment_names="run"), opts.plot_dir)
-        info(f"wrote {len(paths)} figure(s) to {opts.plot_dir}")
-    if opts.json:
-        emit_json(res.to_dict())
-    else:
-        _print_human(res)
+def print_drawbar(out: dict[str, Any]) -> None:
+    con = stdout_console()
+    con.print(f"drawbar pull on {out['n_samples']} samples; K1 = {out['k1']:.3f}, K2 = {out['k2']:.3f}, "
+              f"K3 = {out['k3']:.3f} ({out['calibration_source']})")
+    if out["dp_over_w_error"] is not None:
+        fo = out["uncorrected"]["first_order"]
+        con.print(f"  uncorrected (first order): DP/W error mean {fo['mean']:+.4f} sd {fo['sd']:.4f} "
+                  f"({fo['error_percent']:.1f} %)")
+        e = out["dp_over_w_error"]
+        con.print(f"  corrected:                 DP/W error mean {e['mean']:+.4f} sd {e['sd']:.4f} "
+                  f"({out['error_percent']:.1f} %), mean measured DP/W {out['mean_dp_over_w']:.3f}")

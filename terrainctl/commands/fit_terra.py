@@ -14,8 +14,8 @@ from ..terramechanics import drawbar as dbm
 from ..terramechanics.estimate import estimate_wong_reece, known_parameters
 from ..terramechanics.linearized import estimate_linearized, running_estimate
 from ..terramechanics.samples import TestbedSamples, concat_samples, testbed_samples
-from .common import emit_json, info, stdout_console
-from .fit import FitOptions
+from .base import Notes
+from .fit import FitOptions, FitResult
 
 
 def _samples(runs: list[Log], opts: FitOptions, min_samples: int) -> TestbedSamples:
@@ -30,7 +30,7 @@ def _samples(runs: list[Log], opts: FitOptions, min_samples: int) -> TestbedSamp
     return s
 
 
-def run_fit_soil(runs: list[Log], opts: FitOptions) -> None:
+def run_fit_soil(runs: list[Log], opts: FitOptions, say: Notes) -> FitResult:
     s = _samples(runs, opts, min_samples=10)
     r, b = s.wheel.radius, s.wheel.width
     lin = estimate_linearized(s.W, s.T, s.theta1, s.slip, r, b, theta_m=opts.theta_m,
@@ -72,7 +72,7 @@ def run_fit_soil(runs: list[Log], opts: FitOptions) -> None:
                     "known": dict(opts.known),
                     "linearized": lin_d})
         if not s.has_dp:
-            info("no drawbar_pull in the logs: fitted to W and T only (c1, c2 poorly identified)")
+            say("no drawbar_pull in the logs: fitted to W and T only (c1, c2 poorly identified)")
     out["samples"] = s.counts()
     out["wheel"] = s.wheel.to_dict()
     out["torque_source"] = s.torque_source
@@ -81,39 +81,22 @@ def run_fit_soil(runs: list[Log], opts: FitOptions) -> None:
     truth = common_truth_soil(runs)
     if truth is not None:
         out["truth"] = {"c_kpa": truth["c"] / 1e3, "phi_deg": float(truth["phi_deg"])}
-    if opts.plot_dir is not None:
+    if opts.plot is not None:
         from ..terramechanics.plots import convergence_plot
         if running is not None:
-            p = convergence_plot(running, Path(opts.plot_dir) / "soil_convergence.png",
+            p = convergence_plot(running, Path(opts.plot) / "soil_convergence.png",
                                  truth_c=truth["c"] if truth else None,
                                  truth_phi=truth["phi"] if truth else None,
                                  batch_c=lin.c, batch_phi=lin.phi,
                                  title=f"Linearized c, phi over windows of {opts.window} samples")
             out["plots"] = [str(p)]
-            info(f"wrote {p}")
+            say(f"wrote {p}")
     if s.n_dropped:
-        info(f"kept {s.n_kept} of {s.n_total} samples (dropped: {counts_text(s.dropped)})")
-    if opts.json:
-        emit_json(out)
-        return
-    con = stdout_console()
-    con.print(f"soil fit ({out['estimator']}) on {out['n_samples']} samples, wheel r={r:g} m b={b:g} m")
-    con.print(f"  c   = {out['c_kpa']:.3f} kPa   95% CI [{out['ci']['c_kpa'][0]:.3f}, {out['ci']['c_kpa'][1]:.3f}]")
-    con.print(f"  phi = {out['phi_deg']:.2f} deg   95% CI [{out['ci']['phi_deg'][0]:.2f}, {out['ci']['phi_deg'][1]:.2f}]")
-    con.print(f"  condition number {out['condition_number']:.3g}")
-    if opts.method == "wong-reece":
-        for k, v in out["params"].items():
-            if k not in ("c", "phi"):
-                con.print(f"  {k:3s} = {v['value']:.4g} {v['unit']}{'' if v['fitted'] else ' (fixed)'}")
-        con.print(f"  linearized ({opts.theta_m}) for comparison: c = {lin_d['c_kpa']:.3f} kPa, "
-                  f"phi = {lin_d['phi_deg']:.2f} deg")
-        for w in out["warnings"]:
-            con.print(f"  warning: {w}")
-    if truth is not None:
-        con.print(f"  truth (sidecar): c = {out['truth']['c_kpa']:.3f} kPa, phi = {out['truth']['phi_deg']:.2f} deg")
+        say(f"kept {s.n_kept} of {s.n_total} samples (dropped: {counts_text(s.dropped)})")
+    return FitResult(doc=out, messages=say.lines)
 
 
-def run_fit_drawbar(runs: list[Log], opts: FitOptions) -> None:
+def run_fit_drawbar(runs: list[Log], opts: FitOptions, say: Notes) -> FitResult:
     if opts.calibrate is not None and opts.calibration is not None:
         raise UsageError("give either --save-calibration FILE (fit and save) or --calibration FILE (apply), not both")
     s = _samples(runs, opts, min_samples=4)
@@ -121,7 +104,7 @@ def run_fit_drawbar(runs: list[Log], opts: FitOptions) -> None:
     if opts.calibration is not None:
         cal = dbm.load_calibration(opts.calibration)
         if not np.isclose(cal.wheel_radius, r, rtol=1e-3):
-            info(f"warning: calibration was made for r={cal.wheel_radius:g} m, logs have r={r:g} m")
+            say(f"warning: calibration was made for r={cal.wheel_radius:g} m, logs have r={r:g} m")
         source = str(opts.calibration)
     else:
         if not s.has_dp:
@@ -132,7 +115,7 @@ def run_fit_drawbar(runs: list[Log], opts: FitOptions) -> None:
         source = "fitted on these logs (in-sample)"
         if opts.calibrate is not None:
             dbm.save_calibration(cal, opts.calibrate)
-            info(f"wrote calibration {opts.calibrate}")
+            say(f"wrote calibration {opts.calibrate}")
     pred_c = cal.predict(s.T, s.W, s.theta1, r)
     out: dict[str, Any] = {"model": "drawbar", "k1": cal.k1, "k2": cal.k2, "k3": cal.k3,
                            "calibration_source": source, "n_samples": s.n,
@@ -148,26 +131,15 @@ def run_fit_drawbar(runs: list[Log], opts: FitOptions) -> None:
     else:
         out.update({"dp_over_w_error": None, "error_percent": None,
                     "predicted_dp_over_w": {"mean": float(np.mean(pred_c)), "sd": float(np.std(pred_c))}})
-        info("no drawbar_pull in the logs: predictions only, no error statistics")
+        say("no drawbar_pull in the logs: predictions only, no error statistics")
     out["samples"] = s.counts()
     out["wheel"] = s.wheel.to_dict()
-    if opts.plot_dir is not None:
+    if opts.plot is not None:
         from ..terramechanics.plots import drawbar_plot
         preds = [("first order T/(rW) - theta1/2", dbm.dp_over_w_first_order(s.T, s.W, s.theta1, r) * s.W),
                  (f"corrected K=({cal.k1:.2f}, {cal.k2:.2f}, {cal.k3:.2f})", pred_c * s.W)]
         meas = s.dp if s.has_dp else np.full(s.n, np.nan)
-        p = drawbar_plot(s.slip, meas, preds, Path(opts.plot_dir) / "drawbar_vs_slip.png")
+        p = drawbar_plot(s.slip, meas, preds, Path(opts.plot) / "drawbar_vs_slip.png")
         out["plots"] = [str(p)]
-        info(f"wrote {p}")
-    if opts.json:
-        emit_json(out)
-        return
-    con = stdout_console()
-    con.print(f"drawbar pull on {s.n} samples; K1 = {cal.k1:.3f}, K2 = {cal.k2:.3f}, K3 = {cal.k3:.3f} ({source})")
-    if s.has_dp:
-        fo = out["uncorrected"]["first_order"]
-        con.print(f"  uncorrected (first order): DP/W error mean {fo['mean']:+.4f} sd {fo['sd']:.4f} "
-                  f"({fo['error_percent']:.1f} %)")
-        e = out["dp_over_w_error"]
-        con.print(f"  corrected:                 DP/W error mean {e['mean']:+.4f} sd {e['sd']:.4f} "
-                  f"({out['error_percent']:.1f} %), mean measured DP/W {out['mean_dp_over_w']:.3f}")
+        say(f"wrote {p}")
+    return FitResult(doc=out, messages=say.lines)
