@@ -32,7 +32,7 @@ def warm_up() -> None:
 
     from .. import commands
     from .. import io as _io  # noqa: F401 - imported for its cost, not its names
-    for mod in commands.MODULES.values():
+    for mod in sorted(set(commands.MODULES.values())):
         importlib.import_module(f"{commands.__name__}.{mod}")
 
 

@@ -7,27 +7,11 @@ from typing import Any, Optional
 
 import typer
 
-from ..classify.modelfile import save_model_doc
-from ..classify.pipeline import METHODS, TrainOptions, train
-from ..classify.tuning import tuning_cache
-from ..commands.classify import check_smooth, label_source
-from ..errors import UsageError
-from ..io import load_runs
 from .app import app
 from .common import JSON_OPT, PROFILE_OPT, emit_json, handle_errors, info
 from .common import STRICT_OPT
 
 LABEL_HELP = "Where labels come from: terrain (the terrain channel), sidecar (the simulator's .truth.json) or dirname (the parent folder, as in BorealTC)."
-
-
-def _floats(text: str, n: int, name: str) -> tuple[float, ...]:
-    try:
-        vals = tuple(float(x) for x in text.replace(":", ",").split(","))
-    except ValueError:
-        raise UsageError(f"{name} expects {n} comma-separated numbers, got {text!r}") from None
-    if len(vals) != n:
-        raise UsageError(f"{name} expects {n} comma-separated numbers, got {text!r}")
-    return vals
 
 
 @app.command("train")
@@ -60,61 +44,19 @@ def train_cmd(
     json_out: bool = JSON_OPT,
 ) -> None:
     """Train a terrain classifier. Written as a versioned, checksummed JSON model file."""
-    method = method.strip().lower()
-    if method not in METHODS:
-        raise UsageError(f"--method must be one of {', '.join(METHODS)}")
-    if mcr_classifier not in ("logistic", "rules"):
-        raise UsageError("--mcr-classifier must be logistic or rules")
-    check_smooth(smooth)
-    if frequency not in ("time", "spatial"):
-        raise UsageError(f"--frequency must be time or spatial, got {frequency!r}")
-    opts = TrainOptions(method=method, label_from=label_source(label_from), segment_s=segment,
-                        channels=tuple(c.strip() for c in channels.split(",") if c.strip()),
-                        stats_channels=tuple(c.strip() for c in stats_channels.split(",") if c.strip()),
-                        band_hz=_floats(band, 2, "--band"), spacing_hz=spacing, p=p, threshold=threshold,
-                        tune=tune, svm_c=svm_c, sigma=sigma, vehicle_model=vehicle_model,
-                        segment_m=segment_m, mcr_window_s=window, mcr_classifier=mcr_classifier, smooth=smooth,
-                        frequency=frequency, motion_features=motion_features)
-    runs = load_runs(logs, profile)
-    # With --tune --cv the features of every candidate are extracted once, for the search and
-    # for the nested evaluation.
-    cache = tuning_cache(runs, opts) if tune else None
-    model, feats, extra = train(runs, opts, cache=cache)
-    save_model_doc(output, model.to_doc())
-    out = {"method": method, "model": str(output), "labels": model.labels,
-           "n_runs": len(feats), "n_segments": model.provenance["n_segments"],
-           "tunables": model.tunables, "train_seconds": model.provenance.get("train_seconds")}
-    out.update(extra)
-    evs = None
-    if cv:
-        from dataclasses import replace
+    from dataclasses import fields
 
-        from ..classify.crossval import cross_validate
-        from ..classify.methods import method as method_of
-        if tune:  # nested: every held-out run is scored by a model tuned without it
-            res = cross_validate(feats, opts, cache)
-        else:
-            res = cross_validate(feats, replace(opts, tune=False, **method_of(method).options_from(
-                model.features, model.tunables)))
-        evs = res.pop("_evaluations")
-        out.update(res)
+    from ..commands.train import TrainCommandOptions, run_train
+    params = locals()
+    res = run_train(TrainCommandOptions(logs=tuple(logs), **{
+        f.name: params[f.name] for f in fields(TrainCommandOptions) if f.name != "logs"}))
     if json_out:
-        emit_json(out)
+        emit_json(res)
         return
-    for s in extra.get("skipped", []):
-        info(f"skipped {s['run']}: {s['reason']}")
-    info(f"wrote {output}: {method}, {len(model.labels)} terrains ({', '.join(model.labels)}), "
-         f"{out['n_segments']} segments from {len(feats)} runs")
-    if tune:
-        info("--tune chose: " + _choice_text(extra["search"]["best"])
-             + f" ({extra['search']['n_candidates']} candidates; {extra['search']['objective']})")
-    if evs is not None:
-        _print_cv(out, *evs)
-
-
-def _choice_text(best: dict) -> str:
-    return ", ".join(f"{k} {v}" for k, v in best.items()
-                     if k not in ("accuracy", "balanced_accuracy", "unknown_rate", "min_confidence"))
+    for line in res.messages:
+        info(line)
+    if res.evaluations is not None:
+        _print_cv(res.doc, *res.evaluations)
 
 
 def _print_cv(out: dict, loro, lso, loro_moving) -> None:
@@ -196,19 +138,12 @@ def identify_vehicle_cmd(
 ) -> None:
     """Identify the TIC vehicle model from straight drives. Fits the vertical and roll transfer
     functions (G1, G3) from accel_z, gyro_x and the wheel speeds."""
-    import json
-
-    from ..io.atomic import write_text_atomic
-    from ..vibration.sysid import identify_vehicle
-    for opt, val in (("--mass", mass), ("--track", track), ("--wheelbase", wheelbase)):
-        if not val > 0:
-            raise UsageError(f"{opt} must be positive")
-    model, report = identify_vehicle(load_runs(logs, profile), mass, track, wheelbase, name)
-    write_text_atomic(output, json.dumps(model.to_dict(), indent=1, allow_nan=False) + "\n")
+    from ..commands.train import IdentifyVehicleOptions, run_identify_vehicle
+    res = run_identify_vehicle(IdentifyVehicleOptions(
+        logs=tuple(logs), output=output, mass=mass, track=track, wheelbase=wheelbase, name=name,
+        profile=profile))
     if json_out:
-        emit_json({"output": str(output), "model": model.to_dict(), **report})
+        emit_json(res)
         return
-    v, r = report["vertical"], report["roll"]
-    info(f"wrote {output}: vertical {v['natural_hz']:.2f} Hz (damping {v['damping_ratio']:.2f}), roll "
-         f"{r['natural_hz']:.2f} Hz (damping {r['damping_ratio']:.2f}) from {v['n_runs']} straight drives; "
-         f"log10 PSD residual {v['rms_log10_residual']:.2f} / {r['rms_log10_residual']:.2f}")
+    for line in res.messages:
+        info(line)

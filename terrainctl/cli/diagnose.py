@@ -184,12 +184,13 @@ def effects_cmd(
     json_out: bool = JSON_OPT,
 ) -> None:
     """List the effects diagnose can add. With equations, parameters and the data columns terms can use."""
-    from ..diagnose import list_effects
+    from ..commands.diagnose import EffectsOptions, run_effects
     from ..diagnose.adapters import MCR_COLUMNS, TESTBED_COLUMNS
-    effs = list_effects(model, [str(f) for f in (effects_file or [])])
+    res = run_effects(EffectsOptions(model=model, effects_file=tuple(effects_file or ())))
     if json_out:
-        emit_json({"effects": [e.to_dict() for e in effs]})
+        emit_json(res)
         return
+    effs = res.effects
     lines = []
     for m in ([model] if model else list(MODELS)):
         lines.append(f"== model {m} ==")

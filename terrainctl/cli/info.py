@@ -62,14 +62,12 @@ def _fmt(x: float | None) -> str:
 @handle_errors
 def profiles_cmd(json_out: bool = JSON_OPT) -> None:
     """List the built-in profiles. Use one with --profile NAME, or give a TOML file."""
-    from ..io.profiles import builtin_profiles
-    profs = builtin_profiles()
+    from ..commands.info import run_profiles
+    res = run_profiles()
     if json_out:
-        emit_json([{"name": p.name, "kind": p.kind, "description": p.description,
-                    "maps": [{"source": m.source or f"{m.type}:{m.field}", "channel": m.channel,
-                              "unit": m.unit} for m in p.maps]} for p in profs])
+        emit_json(res)
         return
     t = make_table("name", "kind", "mappings", "description")
-    for p in profs:
+    for p in res.profiles:
         t.add_row(p.name, p.kind or "any", str(len(p.maps)), p.description)
     stdout_console().print(t)

@@ -5,7 +5,8 @@ a dataclass with ``to_dict()`` (the JSON document ``--json`` prints) and whateve
 needs; failures raise the project's errors (errors.py). The Typer commands (cli/) parse options
 into the dataclass, call ``run_<name>`` and print; batch (batch/worker.py) calls the same
 function through :func:`execute` and keeps the JSON. Modules here import the numerical stack
-inside their functions, as cli/ did, so importing a command stays cheap.
+inside their functions, as cli/ did, so importing a command stays cheap. The `simulate`
+commands stay in cli/: each is one call of simulate/ and one write of its log.
 """
 
 from __future__ import annotations
@@ -16,9 +17,10 @@ from typing import Any
 
 from .base import Notes, Result, error_of, guarded, json_text, option_fields
 
-# command -> module of this package defining run_<command>
-MODULES = {"info": "info", "fit": "fit", "classify": "classify", "diagnose": "diagnose",
-           "report": "report", "export": "export"}
+# command -> module of this package defining run_<command> ("-" spelt "_")
+MODULES = {"info": "info", "profiles": "info", "export": "export", "fit": "fit",
+           "train": "train", "classify": "classify", "identify-vehicle": "train",
+           "report": "report", "diagnose": "diagnose", "effects": "diagnose"}
 
 __all__ = ["MODULES", "Notes", "Result", "error_of", "execute", "guarded", "json_text", "option_fields",
            "runner"]
@@ -29,7 +31,7 @@ def runner(command: str) -> Callable[..., Any]:
     if command not in MODULES:
         raise KeyError(f"no command {command!r} in terrainctl.commands")
     mod = importlib.import_module(f"{__name__}.{MODULES[command]}")
-    return getattr(mod, f"run_{command}")
+    return getattr(mod, f"run_{command.replace('-', '_')}")
 
 
 def execute(command: str, options: Any) -> Any:

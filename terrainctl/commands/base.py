@@ -31,10 +31,10 @@ class Result:
     """A command's result: ``doc`` is the JSON document (what ``--json`` prints), ``messages``
     the lines for the person at the terminal (stderr), in the order they arose."""
 
-    doc: dict[str, Any]
+    doc: Any                # a dict, or a list for listings (profiles)
     messages: list[str] = field(default_factory=list)
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> Any:
         return self.doc
 
 

@@ -105,3 +105,22 @@ def _model_keywords(opts: DiagnoseOptions) -> dict[str, Any]:
     if opts.torque_constant is not None:
         kw.update(torque_constant=opts.torque_constant, current_offset=opts.current_offset)
     return kw
+
+
+@dataclass(frozen=True)
+class EffectsOptions:
+    model: str | None = None             # None: every model
+    effects_file: tuple[Path, ...] = ()
+
+
+@dataclass
+class EffectsResult(Result):
+    """``effects``: the diagnose effect objects (the text listing reads their fields)."""
+
+    effects: Any = None
+
+
+def run_effects(opts: EffectsOptions) -> EffectsResult:
+    from ..diagnose import list_effects
+    effs = list_effects(opts.model, [str(f) for f in opts.effects_file])
+    return EffectsResult(doc={"effects": [e.to_dict() for e in effs]}, effects=effs)

@@ -1,4 +1,5 @@
-"""`info`: what a log holds (format, duration, topics, mapped channels, time base, warnings)."""
+"""`info`: what a log holds (format, duration, topics, mapped channels, time base, warnings);
+`profiles`: the built-in profiles."""
 
 from __future__ import annotations
 
@@ -28,3 +29,19 @@ def run_info(opts: InfoOptions) -> InfoResult:
     log = load_log(list(opts.logs), opts.profile, opts.msg_dir, strict=opts.strict)
     summary: dict[str, Any] = summarize(log)
     return InfoResult(doc=summary)
+
+
+@dataclass
+class ProfilesResult(Result):
+    """``doc``: one entry per built-in profile; ``profiles``: the io.profiles objects."""
+
+    profiles: Any = None
+
+
+def run_profiles() -> ProfilesResult:
+    from ..io.profiles import builtin_profiles
+    profs = builtin_profiles()
+    doc = [{"name": p.name, "kind": p.kind, "description": p.description,
+            "maps": [{"source": m.source or f"{m.type}:{m.field}", "channel": m.channel,
+                      "unit": m.unit} for m in p.maps]} for p in profs]
+    return ProfilesResult(doc=doc, profiles=profs)
