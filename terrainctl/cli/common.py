@@ -93,7 +93,7 @@ def handle_errors(fn: Callable) -> Callable:
             raise
         except Interrupted as exc:
             if not owner[0]:
-                raise   # a batch running this command in-process stops as a whole
+                raise   # whoever installed the signal handlers stops as a whole
             fail(f"terminated by {exc}", exc.exit_code, json_mode, "interrupted")
         except KeyboardInterrupt:
             fail("interrupted", 130, json_mode, "interrupted")
