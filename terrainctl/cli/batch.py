@@ -14,6 +14,7 @@ import signal
 import sys
 import threading
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, Iterator, Optional
 
 import typer
@@ -65,9 +66,10 @@ def _split_passthrough(command: str, tokens: list[str]) -> tuple[list[str], list
 
 
 # batch COMMAND -> (cli module, its function turning parsed parameters into the options dataclass)
-OPTION_BUILDERS = {"info": ("info", "info_options"), "fit": ("fit", "fit_options"),
-                   "classify": ("classify", "classify_options"),
-                   "diagnose": ("diagnose", "diagnose_options"), "report": ("report", "report_options")}
+OPTION_BUILDERS: MappingProxyType[str, tuple[str, str]] = MappingProxyType({
+    "info": ("info", "info_options"), "fit": ("fit", "fit_options"),
+    "classify": ("classify", "classify_options"), "diagnose": ("diagnose", "diagnose_options"),
+    "report": ("report", "report_options")})
 
 
 def _command_of(command: str) -> Any:

@@ -13,14 +13,16 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
+from types import MappingProxyType
 from typing import Any
 
 from .base import Notes, Result, error_of, guarded, json_text, option_fields
 
 # command -> module of this package defining run_<command> ("-" spelt "_")
-MODULES = {"info": "info", "profiles": "info", "export": "export", "fit": "fit",
-           "train": "train", "classify": "classify", "identify-vehicle": "train",
-           "report": "report", "diagnose": "diagnose", "effects": "diagnose"}
+MODULES: MappingProxyType[str, str] = MappingProxyType({
+    "info": "info", "profiles": "info", "export": "export", "fit": "fit", "train": "train",
+    "classify": "classify", "identify-vehicle": "train", "report": "report",
+    "diagnose": "diagnose", "effects": "diagnose"})
 
 __all__ = ["MODULES", "Notes", "Result", "error_of", "execute", "guarded", "json_text", "option_fields",
            "runner"]
