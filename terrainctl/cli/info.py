@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import typer
 
@@ -23,10 +23,8 @@ def info_cmd(
     strict: bool = STRICT_OPT,
 ) -> None:
     """Show what a log holds. Format, duration, topics, mapped channels (unit, count, rate, span, NaNs), time base, warnings."""
-    from ..io import load_log
-    from ..io.summary import summarize
-    log = load_log(logs, profile, msg_dir, strict=strict)
-    s = summarize(log)
+    from ..commands.info import run_info
+    s = run_info(info_options(locals())).doc
     if json_out:
         emit_json(s)
         return
@@ -49,6 +47,13 @@ def info_cmd(
         con.print(f"[yellow]warning:[/yellow] {w}")
 
 
+def info_options(params: dict[str, Any]) -> Any:
+    """InfoOptions from the parsed parameters (by name: the command's, or batch's parse)."""
+    from ..commands.info import InfoOptions
+    return InfoOptions(logs=tuple(params["logs"]), profile=params.get("profile"),
+                       msg_dir=params.get("msg_dir"), strict=bool(params.get("strict")))
+
+
 def _fmt(x: float | None) -> str:
     return "-" if x is None else f"{x:.4g}"
 
@@ -57,14 +62,12 @@ def _fmt(x: float | None) -> str:
 @handle_errors
 def profiles_cmd(json_out: bool = JSON_OPT) -> None:
     """List the built-in profiles. Use one with --profile NAME, or give a TOML file."""
-    from ..io.profiles import builtin_profiles
-    profs = builtin_profiles()
+    from ..commands.info import run_profiles
+    res = run_profiles()
     if json_out:
-        emit_json([{"name": p.name, "kind": p.kind, "description": p.description,
-                    "maps": [{"source": m.source or f"{m.type}:{m.field}", "channel": m.channel,
-                              "unit": m.unit} for m in p.maps]} for p in profs])
+        emit_json(res)
         return
     t = make_table("name", "kind", "mappings", "description")
-    for p in profs:
+    for p in res.profiles:
         t.add_row(p.name, p.kind or "any", str(len(p.maps)), p.description)
     stdout_console().print(t)
