@@ -21,14 +21,18 @@ from pathlib import Path
 
 from terrainctl.classify.crossval import cross_validate
 from terrainctl.classify.pipeline import TrainOptions, collect_features, train
-from terrainctl.vibration.features import PSDSpec, TICSpec
 from terrainctl.io import load_runs
+from terrainctl.vibration.features import PSDSpec, TICSpec
 
 IMU6 = ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")
 PRO = ("motor_current_l", "motor_current_r", "wheel_speed_l", "wheel_speed_r")
 SVM = TrainOptions(method="svm", segment_s=2.0, channels=IMU6, spacing_hz=2.0, stats_channels=PRO)
+IMU_ONLY = replace(SVM, stats_channels=())
 CONFIGS = [
     ("svm 2 s, 6 IMU log-PSD + current/wheel stats", SVM),
+    ("svm 2 s, 6 IMU log-PSD only", IMU_ONLY),
+    ("svm 2 s, 6 IMU log-PSD only, P 0.98", replace(IMU_ONLY, smooth=0.98)),
+    ("svm 2 s, 6 IMU log-PSD + stats, P 0.98", replace(SVM, smooth=0.98)),
     ("svm, + motion features", replace(SVM, motion_features=True)),
     ("svm, spatial frequency", replace(SVM, frequency="spatial")),
     ("svm, spatial frequency + motion features", replace(SVM, frequency="spatial", motion_features=True)),

@@ -262,7 +262,7 @@ def train(logs: Sequence[Log], opts: TrainOptions,
     search = None
     from .tuning import TuningCache, tune, tuned_features, tuning_cache
     if cache is None and svm_by_segment is not None:
-        cache = TuningCache(dict(svm_by_segment), [])
+        cache = TuningCache(dict(svm_by_segment), [], tuple(opts.stats_channels))
     if opts.tune:
         if cache is None:
             cache = tuning_cache(logs, opts)

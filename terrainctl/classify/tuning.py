@@ -1,7 +1,8 @@
 """Leave-one-run-out searches of the tunables of every method (``train --tune``) and the nested
 evaluation of a tuned method (``train --tune --cv``): no choice that scores a run ever saw it.
 
-- svm: segment length, C and smoothing P (SVM_GRID);
+- svm: segment length, C, smoothing P and whether the ``--stats-channels`` statistics are kept
+  (SVM_GRID);
 - vibration: band, spacing, p and threshold, with a confidence-first objective;
 - tic: travel per segment and P; mcr: P (GRIDS).
 
@@ -11,8 +12,9 @@ With fewer than three runs a search holds out terrain stretches instead of runs 
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -21,13 +23,22 @@ from ..log import Log
 from ..vibration.features import logpsd_from_psd
 from .evaluate import Evaluation, evaluate
 from .features import SegmentFeatures
-from .pipeline import TrainOptions, _loro_folds, _score_held, _stack, collect_features, features_for, fit_model
-
+from .pipeline import (
+    TrainOptions,
+    _loro_folds,
+    _score_held,
+    _stack,
+    collect_features,
+    features_for,
+    fit_model,
+)
 
 # Fixed before looking at any score: C a decade either side of the default, segment lengths over
 # the 2-5 s range, and the smoothing from off to "a terrain lasts ~50 segments".
+# "stats": with --stats-channels, the search also scores the log-PSDs alone (False), since
+# per-run levels such as motor current can tell runs apart more than terrains (issue 14).
 SVM_GRID: dict[str, tuple] = {"segment_s": (2.0, 3.0, 5.0), "svm_c": (1.0, 10.0, 100.0),
-                              "smooth": (None, 0.8, 0.9, 0.95, 0.98)}
+                              "smooth": (None, 0.8, 0.9, 0.95, 0.98), "stats": (True, False)}
 
 
 def svm_features_by_segment(logs: Sequence[Log], opts: TrainOptions,
@@ -47,12 +58,42 @@ def svm_features_by_segment(logs: Sequence[Log], opts: TrainOptions,
 
 def tune_svm(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions,
              grid: dict[str, tuple] | None = None) -> tuple[TrainOptions, dict]:
-    """Leave-one-run-out search, on the runs given only, over segment length, C and smoothing P;
-    objective: accuracy over the held-out segments (strictly better wins, so ties keep the
-    earlier, shorter-segment / smaller-C / weaker-smoothing candidate)."""
+    """Leave-one-run-out search, on the runs given only, over segment length, C, smoothing P
+    and (with ``--stats-channels``) the statistics kept or dropped; objective: accuracy over
+    the held-out segments (strictly better wins, so ties keep the earlier, shorter-segment /
+    smaller-C / weaker-smoothing / with-statistics candidate)."""
     grid = grid or SVM_GRID
-    return search_refit_and_smoothing(by_segment, opts, "segment_s",
-                                      [{"svm_c": float(c)} for c in grid["svm_c"]], grid["smooth"], {"svm_c": "C"})
+    refits = [{"svm_c": float(c)} for c in grid["svm_c"]]
+    variants = [True] if not opts.stats_channels else [bool(v) for v in grid.get("stats", (True,))]
+    best, results = None, []
+    for keep in variants:
+        feats = by_segment if keep else {k: [without_stats(f, opts) for f in v] for k, v in by_segment.items()}
+        o = opts if keep else replace(opts, stats_channels=())
+        try:
+            tuned, search = search_refit_and_smoothing(feats, o, "segment_s", refits, grid["smooth"], {"svm_c": "C"})
+        except NotEnoughDataError:
+            continue
+        if opts.stats_channels:
+            search["best"]["stats_channels"] = ",".join(tuned.stats_channels) or "none"
+        results.append(search["n_candidates"])
+        if best is None or search["best"]["accuracy"] > best[1]["best"]["accuracy"] + 1e-12:
+            best = (tuned, search)
+    if best is None:
+        raise NotEnoughDataError("tuning needs runs (or terrain stretches) of at least two terrains")
+    best[1]["n_candidates"] = int(sum(results))
+    return best
+
+
+def without_stats(f: SegmentFeatures, opts: TrainOptions) -> SegmentFeatures:
+    """A vibration/svm run's features without the ``stats_channels`` mean/std columns (they sit
+    between the spectra and the motion features, see psd_matrix)."""
+    n = 2 * len(opts.stats_channels)
+    if n == 0:
+        return f
+    fr, p, extra = f.raw
+    start = f.X.shape[1] - extra.shape[1]
+    keep = np.r_[0:start, start + n:f.X.shape[1]]
+    return replace(f, X=f.X[:, keep], raw=(fr, p, extra[:, n:]))
 
 
 def search_refit_and_smoothing(by_key: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions, key: str,
@@ -91,15 +132,16 @@ def search_refit_and_smoothing(by_key: dict[float, Sequence[SegmentFeatures]], o
 def nested_leave_one_run_out(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions,
                              grid: dict[str, tuple] | None = None) -> tuple[Evaluation, list[dict]]:
     """Honest score of ``svm --tune`` (see nested_cv), on the svm cache {segment: features}."""
-    return nested_cv(TuningCache(dict(by_segment), []), opts, lambda inner, o: tune_svm(inner.by_key, o, grid))
+    return nested_cv(TuningCache(dict(by_segment), [], tuple(opts.stats_channels)), opts,
+                     lambda inner, o: tune_svm(inner.by_key, o, grid))
 
 
-def nested_cv(cache: "TuningCache", opts: TrainOptions, tuner=None) -> tuple[Evaluation, list[dict]]:
+def nested_cv(cache: TuningCache, opts: TrainOptions, tuner=None) -> tuple[Evaluation, list[dict]]:
     out, labels, choices = nested_predictions(cache, opts, tuner)
     return evaluate(out[0], out[1], labels, runs=out[2]), choices
 
 
-def nested_predictions(cache: "TuningCache", opts: TrainOptions, tuner=None) -> tuple[tuple, list[str], list[dict]]:
+def nested_predictions(cache: TuningCache, opts: TrainOptions, tuner=None) -> tuple[tuple, list[str], list[dict]]:
     """Honest score of ``--tune`` for any method: each outer held-out run is classified by a
     model whose tunables were chosen by the method's search on the other runs only (with two
     runs, the search holds out terrain stretches of the one left, see cv_units). Returns the
@@ -207,9 +249,11 @@ class TuningCache:
 
     by_key: dict[Any, list[SegmentFeatures]]
     skipped: list[dict[str, str]]
+    stats_channels: tuple[str, ...] = ()  # svm: the statistics the features hold (a search may drop them)
 
-    def without(self, run: str) -> "TuningCache":
-        return TuningCache({k: [f for f in v if f.run != run] for k, v in self.by_key.items()}, self.skipped)
+    def without(self, run: str) -> TuningCache:
+        return TuningCache({k: [f for f in v if f.run != run] for k, v in self.by_key.items()}, self.skipped,
+                           self.stats_channels)
 
     def runs(self) -> list[str]:
         return list(dict.fromkeys(f.run for v in self.by_key.values() for f in v))
@@ -233,7 +277,7 @@ def tuning_cache(logs: Sequence[Log], opts: TrainOptions, grid: dict[str, tuple]
             continue
     if not by_key:
         raise NotEnoughDataError(f"no run holds a full segment for any candidate {key}")
-    return TuningCache(by_key, skipped)
+    return TuningCache(by_key, skipped, tuple(opts.stats_channels) if opts.method == "svm" else ())
 
 
 def tune(cache: TuningCache, opts: TrainOptions, grid: dict | None = None) -> tuple[TrainOptions, dict]:
@@ -250,7 +294,11 @@ def tuned_features(cache: TuningCache, opts: TrainOptions) -> list[SegmentFeatur
     key = _feature_key(opts)
     if key is None:
         return [rebin(f, opts) for f in cache.by_key[None]]
-    return cache.by_key[float(getattr(opts, key))]
+    feats = cache.by_key[float(getattr(opts, key))]
+    if cache.stats_channels and not opts.stats_channels:  # the search dropped the statistics
+        held = replace(opts, stats_channels=cache.stats_channels)
+        return [without_stats(f, held) for f in feats]
+    return feats
 
 
 def rebin(f: SegmentFeatures, opts: TrainOptions) -> SegmentFeatures:
