@@ -80,7 +80,8 @@ def main() -> None:
 
 
 def timing(runs) -> None:
-    for name, opts in (("svm 2 s + stats", SVM), ("tic, husky", CONFIGS[-1][1])):
+    for name, opts in (("svm 2 s + stats", SVM), ("svm 2 s, IMU log-PSD only", IMU_ONLY),
+                       ("tic, husky", CONFIGS[-1][1])):
         opts = replace(opts, label_from="dirname")
         t0, c0 = time.perf_counter(), time.process_time()
         model, feats, _ = train(runs, opts)

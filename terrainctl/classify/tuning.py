@@ -1,8 +1,8 @@
 """Leave-one-run-out searches of the tunables of every method (``train --tune``) and the nested
 evaluation of a tuned method (``train --tune --cv``): no choice that scores a run ever saw it.
 
-- svm: segment length, C, smoothing P and whether the ``--stats-channels`` statistics are kept
-  (SVM_GRID);
+- svm: segment length, C and smoothing P (SVM_GRID; SVM_STATS_CHOICE also whether the
+  ``--stats-channels`` statistics are kept);
 - vibration: band, spacing, p and threshold, with a confidence-first objective;
 - tic: travel per segment and P; mcr: P (GRIDS).
 
@@ -35,10 +35,11 @@ from .pipeline import (
 
 # Fixed before looking at any score: C a decade either side of the default, segment lengths over
 # the 2-5 s range, and the smoothing from off to "a terrain lasts ~50 segments".
-# "stats": with --stats-channels, the search also scores the log-PSDs alone (False), since
-# per-run levels such as motor current can tell runs apart more than terrains (issue 14).
+# "stats": (True, False) makes a search with --stats-channels also score the log-PSDs alone.
+# Off by default: measured nested on BorealTC it lowered the honest score (docs/classify.md).
 SVM_GRID: dict[str, tuple] = {"segment_s": (2.0, 3.0, 5.0), "svm_c": (1.0, 10.0, 100.0),
-                              "smooth": (None, 0.8, 0.9, 0.95, 0.98), "stats": (True, False)}
+                              "smooth": (None, 0.8, 0.9, 0.95, 0.98), "stats": (True,)}
+SVM_STATS_CHOICE: dict[str, tuple] = {**SVM_GRID, "stats": (True, False)}
 
 
 def svm_features_by_segment(logs: Sequence[Log], opts: TrainOptions,

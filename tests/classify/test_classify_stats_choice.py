@@ -1,5 +1,5 @@
-"""`svm --tune` with --stats-channels also scores the log-PSDs alone: the statistics columns are
-dropped exactly (same features as extracting without them), the choice reaches the model file's
+"""`svm --tune` with --stats-channels and the SVM_STATS_CHOICE grid also scores the log-PSDs
+alone (the default grid keeps the statistics): the statistics columns are dropped exactly (same features as extracting without them), the choice reaches the model file's
 feature definition, is printed, and the nested evaluation uses it per fold."""
 
 from __future__ import annotations
@@ -14,12 +14,17 @@ from terrainctl.classify.pipeline import (
     TrainedModel,
     TrainOptions,
     collect_features,
+    fit_model,
     nested_cv,
-    train,
     tuned_features,
     tuning_cache,
 )
-from terrainctl.classify.tuning import tune_svm, without_stats
+from terrainctl.classify.tuning import (
+    SVM_GRID,
+    SVM_STATS_CHOICE,
+    tune_svm,
+    without_stats,
+)
 from terrainctl.cli.main import app
 from terrainctl.simulate.vibration import simulate_vibration
 
@@ -74,8 +79,10 @@ def test_dropped_statistics_reach_the_model_file_and_classify(runs):
     opts = TrainOptions(method="svm", label_from="sidecar", stats_channels=("motor_current_l",), tune=True)
     grid = {"segment_s": (2.0,), "svm_c": (10.0,), "smooth": (None,), "stats": (False,)}
     cache = tuning_cache(runs, opts, grid)
-    model, feats, extra = train(runs, opts, cache=cache)
-    assert extra["search"]["best"]["stats_channels"] == "none"
+    tuned, search = tune_svm(cache.by_key, opts, grid)
+    feats = tuned_features(cache, tuned)
+    model = fit_model(feats, tuned)
+    assert search["best"]["stats_channels"] == "none"
     assert model.features["stats_channels"] == []
     again = TrainedModel.from_doc(json.loads(json.dumps(model.to_doc())))
     res = again.classify(runs[0], label_from="sidecar")
@@ -100,7 +107,7 @@ def test_misleading_level_is_dropped_by_the_search(runs):
     assert search["best"]["stats_channels"] == "none"
 
 
-def test_cli_prints_the_statistics_choice(tmp_path, runs):
+def test_default_grid_keeps_the_statistics_and_says_so(tmp_path, runs):
     from terrainctl.io import write_log
     paths = []
     for log in runs:
@@ -109,7 +116,7 @@ def test_cli_prints_the_statistics_choice(tmp_path, runs):
     res = CliRunner().invoke(app, ["train", "--method", "svm", *paths, "--label-from", "terrain", "--tune",
                                    "--stats-channels", "motor_current_l", "-o", str(tmp_path / "m.json")])
     assert res.exit_code == 0, res.stderr
-    assert "stats_channels " in res.stderr and "--tune chose" in res.stderr
+    assert "--tune chose" in res.stderr and "stats_channels motor_current_l" in res.stderr
     doc = json.loads((tmp_path / "m.json").read_text())
-    chosen = res.stderr.split("stats_channels ")[1].split(",")[0].split()[0]
-    assert doc["features"]["stats_channels"] == ([] if chosen == "none" else ["motor_current_l"])
+    assert doc["features"]["stats_channels"] == ["motor_current_l"]
+    assert SVM_GRID["stats"] == (True,) and SVM_STATS_CHOICE["stats"] == (True, False)
