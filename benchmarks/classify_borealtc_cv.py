@@ -6,7 +6,11 @@ leave-one-run-out restricted to those moving runs (the same-speed reference).
 With --timing: training time on all shared runs (no --tune) and the time to classify one segment
 from raw samples (TrainedModel.classify_window, best of repeated batches).
 
-Run: /work/venv/bin/python benchmarks/classify_borealtc_cv.py [DATA_DIR] [--timing] [NAME-SUBSTRING ...]
+With --nested-stats: nested leave-one-run-out of `svm --tune` over tuning.SVM_STATS_CHOICE
+(segment, C, P and keeping or dropping the current/wheel statistics; 90 candidates, over an hour
+on the shared machine), with the choice of each outer fold.
+
+Run: /work/venv/bin/python benchmarks/classify_borealtc_cv.py [DATA_DIR] [--timing | --nested-stats] [NAME-SUBSTRING ...]
 """
 
 from __future__ import annotations
@@ -66,6 +70,9 @@ def main() -> None:
     if "--timing" in args:
         timing(runs)
         return
+    if "--nested-stats" in args:
+        nested_stats(runs)
+        return
     print("| variant | segments | LORO accuracy (balanced) | recall ASPHALT / FLOORING / ICE / SANDY_LOAM / SNOW "
           "| per-run accuracy | leave-speed-out (balanced) vs LORO on the same segments; all held-out segments |")
     print("|---|---|---|---|---|---|")
@@ -77,6 +84,23 @@ def main() -> None:
         res = cross_validate(feats, replace(opts, label_from="dirname"))
         print(_row(name, res["n_segments"], res) + f" <!-- {len(feats)} runs, {len(skipped)} skipped, "
               f"{time.perf_counter() - t0:.0f} s -->", flush=True)
+
+
+def nested_stats(runs) -> None:
+    from terrainctl.classify.tuning import (
+        SVM_STATS_CHOICE,
+        nested_leave_one_run_out,
+        svm_features_by_segment,
+    )
+    opts = replace(SVM, label_from="dirname")
+    c0 = time.process_time()
+    ev, choices = nested_leave_one_run_out(svm_features_by_segment(runs, opts, SVM_STATS_CHOICE), opts,
+                                           SVM_STATS_CHOICE)
+    print(ev.table())
+    print(f"nested: accuracy {ev.accuracy:.3f}, balanced {ev.balanced_accuracy:.3f}, run-balanced "
+          f"{ev.run_balanced_accuracy:.3f}; {time.process_time() - c0:.0f} s CPU")
+    for c in choices:
+        print(f"  {c['run']}: segment {c['segment_s']} s, C {c['C']}, P {c['smooth']}, statistics {c['stats_channels']}")
 
 
 def timing(runs) -> None:

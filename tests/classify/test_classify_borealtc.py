@@ -105,3 +105,19 @@ def test_borealtc_leave_speed_out(runs):
     assert not skipped and res["accuracy"] >= 0.78
     assert lso["accuracy"] >= lso["same_runs_leave_one_run_out"]["accuracy"] - 0.05
     assert set(lso["not_scorable"]) == {"FLOORING"}  # every flooring run is in the slower half
+
+
+def test_borealtc_nested_statistics_choice(runs):
+    """The opt-in search over keeping or dropping the current/wheel statistics (tuning.
+    SVM_STATS_CHOICE, here with the segment and C fixed at 2 s and 10), nested. Measured 0.872
+    accuracy, 0.809 balanced, 0.884 run-balanced (docs/classify.md): below the 0.898 of keeping
+    them always (test above), which is why it is not the default. Floors a few points below."""
+    warnings.simplefilter("ignore")
+    grid = {"segment_s": (2.0,), "svm_c": (10.0,), "smooth": (None, 0.8, 0.9, 0.95, 0.98), "stats": (True, False)}
+    opts = TrainOptions(method="svm", channels=IMU6, spacing_hz=2.0, stats_channels=PRO, label_from="dirname")
+    ev, choices = nested_leave_one_run_out(svm_features_by_segment(runs, opts, grid), opts, grid)
+    dropped = sum(c["stats_channels"] == "none" for c in choices)
+    print(f"\nnested stats choice: accuracy {ev.accuracy:.3f}, balanced {ev.balanced_accuracy:.3f}, "
+          f"run-balanced {ev.run_balanced_accuracy:.3f}; statistics dropped in {dropped} of {len(choices)} folds")
+    assert len(choices) == 35 and dropped >= 18
+    assert ev.accuracy >= 0.84 and ev.balanced_accuracy >= 0.77 and ev.run_balanced_accuracy >= 0.85
