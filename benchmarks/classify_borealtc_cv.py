@@ -6,7 +6,11 @@ leave-one-run-out restricted to those moving runs (the same-speed reference).
 With --timing: training time on all shared runs (no --tune) and the time to classify one segment
 from raw samples (TrainedModel.classify_window, best of repeated batches).
 
-Run: /work/venv/bin/python benchmarks/classify_borealtc_cv.py [DATA_DIR] [--timing] [NAME-SUBSTRING ...]
+With --nested-stats: nested leave-one-run-out of `svm --tune` over tuning.SVM_STATS_CHOICE
+(segment, C, P and keeping or dropping the current/wheel statistics; 90 candidates, over an hour
+on the shared machine), with the choice of each outer fold.
+
+Run: /work/venv/bin/python benchmarks/classify_borealtc_cv.py [DATA_DIR] [--timing | --nested-stats] [NAME-SUBSTRING ...]
 """
 
 from __future__ import annotations
@@ -21,14 +25,18 @@ from pathlib import Path
 
 from terrainctl.classify.crossval import cross_validate
 from terrainctl.classify.pipeline import TrainOptions, collect_features, train
-from terrainctl.vibration.features import PSDSpec, TICSpec
 from terrainctl.io import load_runs
+from terrainctl.vibration.features import PSDSpec, TICSpec
 
 IMU6 = ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")
 PRO = ("motor_current_l", "motor_current_r", "wheel_speed_l", "wheel_speed_r")
 SVM = TrainOptions(method="svm", segment_s=2.0, channels=IMU6, spacing_hz=2.0, stats_channels=PRO)
+IMU_ONLY = replace(SVM, stats_channels=())
 CONFIGS = [
     ("svm 2 s, 6 IMU log-PSD + current/wheel stats", SVM),
+    ("svm 2 s, 6 IMU log-PSD only", IMU_ONLY),
+    ("svm 2 s, 6 IMU log-PSD only, P 0.98", replace(IMU_ONLY, smooth=0.98)),
+    ("svm 2 s, 6 IMU log-PSD + stats, P 0.98", replace(SVM, smooth=0.98)),
     ("svm, + motion features", replace(SVM, motion_features=True)),
     ("svm, spatial frequency", replace(SVM, frequency="spatial")),
     ("svm, spatial frequency + motion features", replace(SVM, frequency="spatial", motion_features=True)),
@@ -62,6 +70,9 @@ def main() -> None:
     if "--timing" in args:
         timing(runs)
         return
+    if "--nested-stats" in args:
+        nested_stats(runs)
+        return
     print("| variant | segments | LORO accuracy (balanced) | recall ASPHALT / FLOORING / ICE / SANDY_LOAM / SNOW "
           "| per-run accuracy | leave-speed-out (balanced) vs LORO on the same segments; all held-out segments |")
     print("|---|---|---|---|---|---|")
@@ -75,8 +86,26 @@ def main() -> None:
               f"{time.perf_counter() - t0:.0f} s -->", flush=True)
 
 
+def nested_stats(runs) -> None:
+    from terrainctl.classify.tuning import (
+        SVM_STATS_CHOICE,
+        nested_leave_one_run_out,
+        svm_features_by_segment,
+    )
+    opts = replace(SVM, label_from="dirname")
+    c0 = time.process_time()
+    ev, choices = nested_leave_one_run_out(svm_features_by_segment(runs, opts, SVM_STATS_CHOICE), opts,
+                                           SVM_STATS_CHOICE)
+    print(ev.table())
+    print(f"nested: accuracy {ev.accuracy:.3f}, balanced {ev.balanced_accuracy:.3f}, run-balanced "
+          f"{ev.run_balanced_accuracy:.3f}; {time.process_time() - c0:.0f} s CPU")
+    for c in choices:
+        print(f"  {c['run']}: segment {c['segment_s']} s, C {c['C']}, P {c['smooth']}, statistics {c['stats_channels']}")
+
+
 def timing(runs) -> None:
-    for name, opts in (("svm 2 s + stats", SVM), ("tic, husky", CONFIGS[-1][1])):
+    for name, opts in (("svm 2 s + stats", SVM), ("svm 2 s, IMU log-PSD only", IMU_ONLY),
+                       ("tic, husky", CONFIGS[-1][1])):
         opts = replace(opts, label_from="dirname")
         t0, c0 = time.perf_counter(), time.process_time()
         model, feats, _ = train(runs, opts)
