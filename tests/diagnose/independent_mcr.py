@@ -76,7 +76,7 @@ class McrCase:
 def draw_case(rng: np.random.Generator, n_runs: int = 6) -> McrCase:
     """A robot, terrain, manoeuvre and sensor noise from the family: mass 10-60 kg, half
     wheelbase 0.1-0.3 m, track 1.2-2.4 a + 0.1 m, wheel radius 0.08-0.17 m, mu 0.3-0.9,
-    K_w 0.2-0.8 rad/s, c_rr 0.01-0.04, n_runs speeds 0.08-0.5 m/s (log-spread), VFR or FSP at
+    K_w 0.2-0.8 rad/s, c_rr from the kink ratio (below), n_runs speeds 0.08-0.5 m/s (log-spread), VFR or FSP at
     0.6-1.4 rad/s, current noise 1-4 % of I_max, white in 30 % of the cases."""
     a = float(rng.uniform(0.1, 0.3))
     mass = float(rng.uniform(10.0, 60.0))
@@ -85,7 +85,7 @@ def draw_case(rng: np.random.Generator, n_runs: int = 6) -> McrCase:
         mass=mass, a=a, track=float(a * rng.uniform(1.2, 2.4) + 0.1),
         radius=float(rng.uniform(0.08, 0.17)), kt_ng=float(rng.uniform(1.0, 5.0)),
         t_nl=float(rng.uniform(0.05, 0.4)), mu=float(rng.uniform(0.3, 0.9)),
-        k_w=float(rng.uniform(0.2, 0.8)), c_rr=float(rng.uniform(0.01, 0.04)),
+        k_w=float(rng.uniform(0.2, 0.8)), c_rr=0.0,
         speeds=tuple(float(v) for v in rng.permutation(speeds)),
         manoeuvre="fsp" if rng.random() < 0.35 else "vfr",
         amplitude=float(rng.uniform(0.6, 1.4)), bandwidth_hz=float(rng.uniform(1.2, 2.5)),
@@ -94,8 +94,19 @@ def draw_case(rng: np.random.Generator, n_runs: int = 6) -> McrCase:
         wheel_hz=float(rng.choice([10.0, 20.0, 25.0])),
         temp_starts=tuple(float(x) for x in rng.uniform(25.0, 80.0, n_runs)))
     white = rng.random() < 0.3
+    # rolling resistance from the kink ratio c_rr B / (2 a mu) = 1 - exp(-w_k/K_w) in 0.005-0.03:
+    # the inner side brakes from w_k < 0.03 K_w on, inside the MCR curve's domain (a larger
+    # one is a flat start the exponential does not describe: see high_rolling_resistance)
+    kink = float(rng.uniform(0.005, 0.03))
+    case = replace(case, c_rr=kink * 2.0 * case.a * case.mu / case.track)
     return replace(case, current_sd=float(rng.uniform(0.01, 0.04) * case.i_max),
                    rho=0.0 if white else float(rng.uniform(0.3, 0.85)))
+
+
+def high_rolling_resistance(case: McrCase, kink: float = 0.2) -> McrCase:
+    """The case with rolling resistance so high that the inner side pulls up to
+    1 - exp(-w_k/K_w) = ``kink``: the mean current is flat below w_k, outside the MCR model."""
+    return replace(case, c_rr=kink * 2.0 * case.a * case.mu / case.track)
 
 
 def _command(case: McrCase, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -183,7 +194,10 @@ def _runs(case: McrCase, seed: int) -> list[dict]:
         rng = np.random.default_rng([seed, k])
         t, w_cmd = _command(case, rng)
         w = _track(case, w_cmd)
-        tw = np.arange(0.0, t[-1], 1.0 / case.wheel_hz)
+        # the wheel topic runs on its own clock: a phase against the IMU's and 0.5 ms jitter
+        # (stamps on the gyro grid exactly make rounding pick one-sided averaging windows)
+        tw = rng.uniform(0.0, 1.0 / case.wheel_hz) + np.arange(0.0, t[-1] - 0.1, 1.0 / case.wheel_hz)
+        tw = tw + rng.normal(0.0, 5e-4, tw.size)
         w_at = np.interp(tw, t, w)
         v = np.full(tw.size, speed)
         il, ir = side_currents(case, w_at, v, np.full(tw.size, start))
