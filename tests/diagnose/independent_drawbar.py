@@ -36,6 +36,11 @@ import numpy as np
 
 from terrainctl.log import Log
 
+from .helpers import ar1
+
+# the slip programme (triangle or steps between slip_lo and slip_hi) of the soil family
+from .independent_wheel import _slip_programme as slip_programme
+
 GRID = 101            # Simpson points per side of the triangle (odd)
 WHEELS = ((0.08, 0.06), (0.1, 0.1), (0.125, 0.08), (0.15, 0.15))   # (r, b) m
 NOISE_SD = {"normal_load": 0.4, "wheel_torque": 0.02, "sinkage": 1e-4, "wheel_omega": 0.004,
@@ -146,21 +151,6 @@ def draw_case(rng: np.random.Generator) -> DrawbarCase:
                    noise=float(rng.uniform(0.5, 2.0)))
 
 
-def _slip_programme(case: DrawbarCase, n: int) -> np.ndarray:
-    u = np.linspace(0.0, 1.0, n)
-    u = np.floor(u * 6.0).clip(0, 5) / 5.0 if case.sweep == "steps" else 1.0 - np.abs(2.0 * u - 1.0)
-    return case.slip_lo + (case.slip_hi - case.slip_lo) * u
-
-
-def _ar1(rng: np.random.Generator, n: int, sd: float, rho: float) -> np.ndarray:
-    e = np.empty(n)
-    e[0] = rng.standard_normal() * sd
-    innov = rng.standard_normal(n) * sd * math.sqrt(1.0 - rho * rho)
-    for t in range(1, n):
-        e[t] = rho * e[t - 1] + innov[t]
-    return e
-
-
 def _channels(case: DrawbarCase, prog: dict, effect: str | None, value: float) -> dict[str, np.ndarray]:
     """Noise-free logged channels of all runs with ``effect`` at parameter ``value``."""
     W, i, V, t, temp = prog["W"], prog["slip"], prog["V"], prog["t"], prog["temp"]
@@ -231,7 +221,7 @@ def programme(case: DrawbarCase, seed: int, duration: float = 10.0, rate_hz: flo
         parts["t"].append(k * (duration + 5.0) + tk)
         parts["run"].append(np.full(n, f"run{k + 1:02d}", dtype=object))
         parts["W"].append(load * (1.0 + 0.01 * rng.standard_normal(n)))
-        parts["slip"].append(_slip_programme(case, n))
+        parts["slip"].append(slip_programme(case, n))
         parts["V"].append(case.speed * (1.0 + 0.2 * np.sin(2 * math.pi * tk / case.speed_period)))
         # the motor warms towards 25 + 0.3 W degC with a 60 s time constant from its start
         start, hot = case.temp_starts[k], 25.0 + 0.3 * load
@@ -253,7 +243,7 @@ def simulate_case(case: DrawbarCase, seed: int, effect: str | None = None, effec
     t = prog["t"]
     for name, v in ch.items():
         sd = 0.05 if name == "motor_temperature" else NOISE_SD[name] * case.noise
-        log.add(name, t, v + _ar1(rng, v.size, sd, case.rho))
+        log.add(name, t, v + ar1(rng, v.size, sd, case.rho))
     log.add("run", t, prog["run"])
     log.meta["geometry"] = {"wheel_radius": case.radius, "wheel_width": case.width}
     log.run = f"drawbar-{seed}"

@@ -34,6 +34,8 @@ import numpy as np
 
 from terrainctl.log import Log
 
+from .helpers import ar1
+
 G0 = 9.80665
 V0_SPEED = 0.2          # m/s, reference speed of the planted speed law
 THETA_REF = 25.0        # degC, reference temperature of the torque constant
@@ -178,15 +180,6 @@ def side_currents(case: McrCase, w: np.ndarray, v: np.ndarray, theta: np.ndarray
     return np.where(left_turn, inner, outer), np.where(left_turn, outer, inner)
 
 
-def _ar1(rng: np.random.Generator, n: int, sd: float, rho: float) -> np.ndarray:
-    e = np.empty(n)
-    e[0] = rng.standard_normal() * sd
-    innov = rng.standard_normal(n) * sd * math.sqrt(1.0 - rho * rho)
-    for k in range(1, n):
-        e[k] = rho * e[k - 1] + innov[k]
-    return e
-
-
 def _runs(case: McrCase, seed: int) -> list[dict]:
     """The noise-free trajectories of every run (one speed each) on the current stamps."""
     out = []
@@ -247,8 +240,8 @@ def simulate_case(case: McrCase, seed: int, effect: str | None = None,
         cmd_t = r["t"][::10]   # commands at 10 Hz
         log.add("cmd_yaw_rate", cmd_t, r["w_cmd"][::10])
         log.add("cmd_speed", cmd_t, np.full(cmd_t.size, r["speed"]))
-        log.add("motor_current_l", r["tw"], il + _ar1(rng, n, case.current_sd, case.rho), unit="A")
-        log.add("motor_current_r", r["tw"], ir + _ar1(rng, n, case.current_sd, case.rho), unit="A")
+        log.add("motor_current_l", r["tw"], il + ar1(rng, n, case.current_sd, case.rho), unit="A")
+        log.add("motor_current_r", r["tw"], ir + ar1(rng, n, case.current_sd, case.rho), unit="A")
         log.add("motor_temperature", r["tw"], r["theta"] + 0.05 * rng.standard_normal(n))
         log.meta["geometry"] = {"wheel_radius": case.radius, "track_width": case.track}
         log.run = f"mcr-{seed}-{k + 1:02d}"
