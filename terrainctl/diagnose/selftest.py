@@ -83,11 +83,15 @@ SOIL_PLANTS: dict[str, dict[str, Any]] = {
     "temperature-torque": {"params": {"alpha": -0.002}, "duration": 30.0,
                            "adapter": {"torque_constant": 1.2, "current_offset": 0.3}},
 }
+# MCR plants: the simulator parameter that is scaled to change the RMS current by 10 %, its
+# starting value (simulate.robot's default) and, for temperature, the runs' start temperatures.
 MCR_PLANTS: dict[str, dict[str, Any]] = {
-    "speed-dependence": {"params": {}},
-    "viscous": {"params": {}, "sim": {"amplitude": 1.4}},
-    "temperature-torque": {"params": {}, "starts": [30, 40, 50, 60, 70, 80]},
+    "speed-dependence": {"params": {"exponent": 0.3}, "size_param": "exponent"},
+    "viscous": {"params": {"c": 0.6}, "size_param": "c"},
+    "temperature-torque": {"params": {"alpha": -0.004}, "size_param": "alpha",
+                           "starts": [30, 40, 50, 60, 70, 80]},
 }
+MCR_TERRAINS = ("pavement", "wet_pavement", "grass", "dirt", "gravel", "sand")
 
 
 WHEELS = ((0.08, 0.06), (0.1, 0.1), (0.125, 0.08), (0.15, 0.15))   # (r, b) m
@@ -145,13 +149,41 @@ def _soil_case(seed: int, plant: str | None, model: str) -> tuple[list[Log], dic
     return [log], dict(spec.get("adapter", {}))
 
 
-def _mcr_case(seed: int, plant: str | None) -> tuple[list[Log], dict]:
+def family_robot(rng: np.random.Generator) -> dict[str, Any]:
+    """simulate_robot arguments drawn from the family the independent MCR simulator
+    (tests/diagnose/independent_mcr.py) draws from, as far as the project's simulator spans it:
+    either robot, any terrain, VFR amplitude 0.6-1.4 rad/s (six runs at 0.1-0.4 m/s)."""
+    return {"robot": ("p2at", "husky")[int(rng.integers(2))],
+            "terrain": MCR_TERRAINS[int(rng.integers(len(MCR_TERRAINS)))],
+            "amplitude": float(rng.uniform(0.6, 1.4))}
+
+
+def _current_change(logs: Sequence[Log], plain: Sequence[Log]) -> float:
+    """RMS change of the motor currents between same-seed logs, relative to their RMS."""
+    num = den = 0.0
+    for a, b in zip(logs, plain):
+        for side in ("motor_current_l", "motor_current_r"):
+            num += float(np.sum((a[side].v - b[side].v) ** 2))
+            den += float(np.sum(b[side].v ** 2))
+    return float(np.sqrt(num / max(den, 1e-300)))
+
+
+def _mcr_case(seed: int, plant: str | None, share: float = 0.10) -> tuple[list[Log], dict]:
+    sim = family_robot(np.random.default_rng([seed, 12]))
     if not plant:
-        return robot_logs(seed), {}
+        return robot_logs(seed, **sim), {}
     spec = MCR_PLANTS[plant]
-    logs = robot_logs(seed, effects=[(plant, dict(spec["params"]))],
-                      temperature_starts=spec.get("starts"), **spec.get("sim", {}))
-    return logs, {}
+    starts = spec.get("starts")
+    params = dict(spec["params"])
+    # the reference: the effect at zero (the start temperatures ride on the effect's entry)
+    plain = robot_logs(seed, effects=[(plant, {**params, spec["size_param"]: 0.0})],
+                       temperature_starts=starts, **sim)
+    # two secant steps on the parameter to the size that changes the RMS current by ``share``
+    # (the same seed draws the same noise, so the logs differ by the effect alone)
+    for _ in range(2):
+        logs = robot_logs(seed, effects=[(plant, dict(params))], temperature_starts=starts, **sim)
+        params[spec["size_param"]] *= share / max(_current_change(logs, plain), 1e-12)
+    return robot_logs(seed, effects=[(plant, params)], temperature_starts=starts, **sim), {}
 
 
 def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:

@@ -84,3 +84,23 @@ def test_high_rolling_resistance_is_structure_outside_the_mcr_curve():
     res = diagnose(logs, "mcr", max_steps=1)
     assert res.verdict != "no-missing-effect", res.message
     assert res.effect == "viscous" or "omega" in res.residual_structure.variables
+
+
+def test_selftest_mcr_draws_from_a_family_and_plants_at_ten_percent():
+    from terrainctl.diagnose.selftest import (
+        MCR_PLANTS,
+        _current_change,
+        _mcr_case,
+        family_robot,
+        robot_logs,
+    )
+    draws = [family_robot(np.random.default_rng(s)) for s in range(30)]
+    assert {d["robot"] for d in draws} == {"p2at", "husky"} and len({d["terrain"] for d in draws}) >= 5
+    seed = 20_003
+    sim = family_robot(np.random.default_rng([seed, 12]))
+    for plant, spec in MCR_PLANTS.items():
+        logs, _ = _mcr_case(seed, plant)
+        plain = robot_logs(seed, effects=[(plant, {**spec["params"], spec["size_param"]: 0.0})],
+                           temperature_starts=spec.get("starts"), **sim)
+        # two secant steps on a nearly linear size: within 3 % of the 10 % asked for
+        assert abs(_current_change(logs, plain) - 0.10) < 0.003, plant
