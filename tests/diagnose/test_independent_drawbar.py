@@ -57,3 +57,13 @@ def test_planted_dynamics_named():
     # the carriage mass: m = (m/J) J planted; fitted within 30 % (AR(1) noise on V and omega)
     m = truth["value"] * case.mass_per_inertia
     assert abs(res.candidates[0].params["mass"] - m) < 0.3 * m
+
+
+def test_diagnose_baseline_constants_near_theory_on_a_null():
+    # K1..K3 of the form on its parent wheel are (1.01, 1.01, 0) noise-free; with noisy T and
+    # theta1 as inputs over 28 benchmark nulls they stayed within 0.055, 0.26 and 0.048 of
+    # (1, 1, 0) (K2 carries the sinkage noise through theta1 = arccos(1 - z/r))
+    case = draw_case(np.random.default_rng([0, 0]))
+    log, _ = simulate_case(case, seed=3)
+    p = diagnose([log], "drawbar", max_steps=1).baseline["params"]
+    assert abs(p["K1"] - 1) < 0.06 and abs(p["K2"] - 1) < 0.27 and abs(p["K3"]) < 0.05
