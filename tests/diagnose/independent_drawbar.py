@@ -7,7 +7,8 @@ sigma_m = K r^n (cos theta_m - cos theta1)^n and tau_m = (c + sigma_m tan phi)(1
 j_m = r [(theta1 - theta_m) - (1 - i)(sin theta1 - sin theta_m)]. This file simulates that
 wheel, the physics the form claims: its own Simpson quadrature of the triangles (not the
 closed forms), its own bisection of the load balance. It imports nothing of terrainctl's
-physics; only the Log container is used. The null is this wheel with nothing added; the full
+physics; only the Log container, the test helpers' AR(1) noise and the soil family's slip
+programme (independent_wheel.py) are used. The null is this wheel with nothing added; the full
 Wong–Reece wheel (independent_wheel.py) is the second null family, on which the form's own
 approximation error is what diagnose may pick up.
 

@@ -1,9 +1,9 @@
 """An independent skid-steer robot simulator for known-answer tests of `diagnose --model mcr`.
 
-It imports nothing of terrainctl's physics (mcr/, simulate/, diagnose/): the motor current
-comes from a skid-steer friction model written here (methods.md 1; Ojeda et al. 2005), not
-from the MCR curve the estimator fits. Only the Log container is used, to hand the samples to
-the tool as a real log would be.
+It imports nothing of terrainctl's physics (mcr/, simulate/, terramechanics/): the motor
+current comes from a skid-steer friction model written here (methods.md 1; Ojeda et al. 2005),
+not from the MCR curve the estimator fits. Only the Log container (to hand the samples to the
+tool as a real log would be) and the test helpers' AR(1) noise are used.
 
 The model. Four wheels at (+-a, +-B/2) carry N = m g / 4 each. Turning at rate w, each wheel
 slides sideways at a|w|; the ground resists with a regularised Coulomb friction
