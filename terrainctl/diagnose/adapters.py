@@ -188,6 +188,19 @@ class SoilAdapter(ModelAdapter):
         out = soil_forces(self.context, theta, data)
         return {k: out[k] for k in self.outputs}
 
+    def predict_jacobian(self, theta: dict[str, float], data: pd.DataFrame
+                         ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """Outputs and their analytic derivatives (implicit differentiation of the load
+        balance, WongReeceModel.balanced_jacobian) w.r.t. the free parameters."""
+        ctx = self.context
+        b, d = ctx["model"].balanced_jacobian(
+            {**ctx["fixed"], **theta}, data["theta1"].to_numpy(float), data["slip"].to_numpy(float),
+            data["W"].to_numpy(float), data["balance_slope"].to_numpy(float))
+        out = b.outputs()
+        names = [p.name for p in self.params]
+        return ({k: out[k] for k in self.outputs},
+                {o: np.column_stack([d[o][n] for n in names]) for o in self.outputs})
+
 
 _SI_UNITS = {"c": "Pa", "phi": "rad", "k": "m", "n": "-", "c1": "-", "c2": "-"}
 

@@ -150,6 +150,13 @@ class ModelAdapter(abc.ABC):
     def dataset(self, logs: list[Any]) -> Dataset:
         """The model's sample table from loaded runs."""
 
+    def predict_jacobian(self, theta: dict[str, float], data: pd.DataFrame
+                         ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]] | None:
+        """Outputs and their derivatives {output: (rows, len(params))} w.r.t. the base
+        parameters in ``params`` order, for an adapter with an analytic Jacobian; None means
+        the engine differentiates by finite differences."""
+        return None
+
     def initial(self, ds: Dataset) -> dict[str, float]:
         """Starting values (the problem's, e.g. its estimator's solution, else the table's)."""
         if ds.problem is not None and ds.problem.initial is not None:
@@ -206,19 +213,56 @@ class Composite:
     def as_dict(self, x: np.ndarray) -> dict[str, float]:
         return {n: float(v) for n, v in zip(self.names, x)}
 
-    def predict(self, x: np.ndarray, data: pd.DataFrame) -> dict[str, np.ndarray]:
-        base_theta = {p.name: float(x[i]) for i, p in enumerate(self.adapter.params)}
-        pred = self.adapter.predict(base_theta, data)
-        plain = pred
+    def base_theta(self, x: np.ndarray) -> dict[str, float]:
+        return {p.name: float(x[i]) for i, p in enumerate(self.adapter.params)}
+
+    def apply_effects(self, x: np.ndarray, data: pd.DataFrame,
+                      plain: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The effects of x applied to the base model's prediction ``plain`` (at x's base
+        parameters)."""
+        base_theta = self.base_theta(x)
+        pred = dict(plain)
         for e, sl in zip(self.effects, self.slices):
             ep = {k: float(v) for k, v in zip(e.parameters, x[sl])}
             pred = e.apply(ep, data, Base(pred, base_theta, self.adapter.primary, self.adapter.name,
                                          self.adapter.context, plain))
         return pred
 
+    def predict(self, x: np.ndarray, data: pd.DataFrame) -> dict[str, np.ndarray]:
+        return self.apply_effects(x, data, self.adapter.predict(self.base_theta(x), data))
+
     def stacked(self, x: np.ndarray, data: pd.DataFrame, weights: dict[str, float]) -> np.ndarray:
-        pred = self.predict(x, data)
+        return self._stack(self.predict(x, data), weights)
+
+    def _stack(self, pred: Mapping[str, np.ndarray], weights: Mapping[str, float]) -> np.ndarray:
         return np.concatenate([pred[o] * weights[o] for o in self.adapter.outputs])
+
+    def stacked_jacobian(self, x: np.ndarray, data: pd.DataFrame, weights: dict[str, float],
+                         steps: np.ndarray, cols: Sequence[int]) -> tuple[np.ndarray, np.ndarray] | None:
+        """(stacked prediction, its columns d/dx_c for c in cols) from the adapter's analytic
+        base Jacobian, or None when it has none.
+
+        The base model is evaluated once. A base column with effects attached is the effects'
+        change when the base outputs move along their analytic derivative and the base
+        parameter by its step (effects may use both); an effect column is a finite difference
+        of the effects alone on the unchanged base prediction (the base does not depend on
+        effect parameters). Steps that would pass the upper bound go backwards."""
+        got = self.adapter.predict_jacobian(self.base_theta(x), data)
+        if got is None:
+            return None
+        plain, J = got
+        f0 = self._stack(self.apply_effects(x, data, plain), weights)
+        out = np.empty((f0.size, len(cols)))
+        for j, c in enumerate(cols):
+            if c < self.n_base and not self.effects:
+                out[:, j] = np.concatenate([J[o][:, c] * weights[o] for o in self.adapter.outputs])
+                continue
+            xp = x.copy()
+            xp[c] = x[c] + steps[c] if x[c] + steps[c] <= self.upper[c] else x[c] - steps[c]
+            h = xp[c] - x[c]
+            moved = {o: plain[o] + h * J[o][:, c] for o in plain} if c < self.n_base else plain
+            out[:, j] = (self._stack(self.apply_effects(xp, data, moved), weights) - f0) / h
+        return f0, out
 
 
 @dataclass
@@ -240,6 +284,11 @@ def stack_targets(ds: Dataset, idx: np.ndarray, weights: dict[str, float]) -> np
 
 
 FD_STEP = 1e-6      # forward-difference step in scaled parameters (typical magnitude 1)
+# Relative RSS / step tolerance of the fits. 1e-6 of an RSS of ~3e4 (10 000 samples x 3
+# outputs in noise units) is 0.03, far below every gate (delta BIC -10, held-out gain 2.5 %);
+# scipy's 1e-8 spent up to 30 more evaluations (each a load balance) creeping along the
+# c-phi-bulldozing valley. The estimator (fit --model soil) stops at the same 1e-6.
+FIT_TOL = 1e-6
 
 
 def fit(comp: Composite, ds: Dataset, idx: np.ndarray, weights: dict[str, float],
@@ -265,13 +314,16 @@ def fit(comp: Composite, ds: Dataset, idx: np.ndarray, weights: dict[str, float]
         # diff_step is relative to |u|: at an effect's null on its bound (u ~ 1e-10 once made
         # strictly feasible) the step is ~1e-16 and the column rounding noise, of random sign;
         # with a sign into the bound the fit stopped at once. Steps go to the feasible side.
+        steps = FD_STEP * np.maximum(1.0, np.abs(u))
+        got = comp.stacked_jacobian(u * scale, data, weights, steps * scale, range(u.size))
+        if got is not None:
+            return got[1] * scale[None, :]
         f0 = last["r"] if "u" in last and np.array_equal(last["u"], u) else fun(u)
-        return forward_differences(fun, u, f0, ub, FD_STEP * np.maximum(1.0, np.abs(u)),
-                                   range(u.size))
+        return forward_differences(fun, u, f0, ub, steps, range(u.size))
 
     u0 = np.clip(x0 / scale, lb, ub)
     sol = least_squares(fun, u0, jac=jac, bounds=(lb, ub), method="trf", x_scale=1.0,
-                        max_nfev=max_nfev)
+                        max_nfev=max_nfev, ftol=FIT_TOL, xtol=FIT_TOL)
     x = sol.x * scale
     jac_x = sol.jac / scale[None, :]
     r = sol.fun
@@ -304,6 +356,9 @@ def jacobian_fd(comp: Composite, x: np.ndarray, ds: Dataset, idx: np.ndarray,
     """d(weighted prediction)/dx for the given parameter columns (forward differences into the
     feasible side, so an effect whose null sits on a bound is differentiated inside)."""
     data = ds.frame.iloc[idx]
+    got = comp.stacked_jacobian(x, data, weights, 1e-4 * comp.scale, cols)
+    if got is not None:
+        return got[1]
 
     def f(xx: np.ndarray) -> np.ndarray:
         return comp.stacked(xx, data, weights)

@@ -262,14 +262,22 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
         pred = pred_b(x)
         return np.concatenate([(pred[o] - meas[o]) / scales[o] for o in outputs])
 
-    sol = least_squares(resid, sol.x, bounds=(lo, hi), x_scale="jac", method="trf",
+    def jac(x: np.ndarray) -> np.ndarray:
+        # Analytic (implicit differentiation of the load balance): finite differences re-solved
+        # the balance once per parameter, most of the estimator's time on 10 000 samples.
+        _, d = model.balanced_jacobian(params_of(x), th1, i, W, slope)
+        chain = [_dfrom_fit(p, u) for p, u in zip(free, x)]
+        return np.vstack([np.column_stack([d[o][p] * g for p, g in zip(free, chain)]) / scales[o]
+                          for o in outputs])
+
+    sol = least_squares(resid, sol.x, jac=jac, bounds=(lo, hi), x_scale="jac", method="trf",
                         max_nfev=max_nfev, ftol=1e-6, xtol=1e-6)
     nfev += int(sol.nfev)
     p1 = pred_b(sol.x)
     new_scales = {o: max(rms(p1[o] - meas[o]), 1e-6 * max(rms(meas[o]), 1e-12)) for o in outputs}
     if any(abs(new_scales[o] / scales[o] - 1) > 0.2 for o in outputs):
         scales = new_scales
-        sol = least_squares(resid, sol.x, bounds=(lo, hi), x_scale="jac", method="trf",
+        sol = least_squares(resid, sol.x, jac=jac, bounds=(lo, hi), x_scale="jac", method="trf",
                             max_nfev=max_nfev, ftol=1e-6, xtol=1e-6)
         nfev += int(sol.nfev)
 
@@ -336,6 +344,11 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
                              variance_inflation=inflation, warnings=warnings,
                              success=bool(sol.success), nfev=nfev,
                              start={p: float(base[p]) for p in PARAMS}, balance_slope=slope)
+
+
+def _dfrom_fit(name: str, u: float) -> float:
+    """d (SI value) / d (fit coordinate) of model.from_fit."""
+    return {"c": 1e3, "phi": np.pi / 180}.get(name, float(np.exp(u)) if name in ("k", "K") else 1.0)
 
 
 def _report(name: str, v: float) -> str:

@@ -20,7 +20,7 @@ reuse its quadrature. The cache lives on the model object, never at module level
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
@@ -88,6 +88,8 @@ class Balanced:
     T: np.ndarray
     DP: np.ndarray
     W: np.ndarray
+    # the contact sums at the balanced theta1 (what balanced_jacobian differentiates)
+    sums: ContactSums | None = field(default=None, repr=False, compare=False)
 
     def outputs(self) -> dict[str, np.ndarray]:
         return {"z": self.z, "T": self.T, "DP": self.DP, "W": self.W}
@@ -162,5 +164,20 @@ class WongReeceModel:
                                     cache=step == 0)
             u = u - np.clip((np.log(np.maximum(w_u, 1e-300)) - ln_w) / sl, -NEWTON_CLIP, NEWTON_CLIP)
         th = np.exp(u)
-        w_b, t_b, dp_b = self.forces(p, th, i, shear_scale=shear_scale, shear_radius=shear_radius)
-        return Balanced(th, self.wheel.radius * (1.0 - np.cos(th)), t_b, dp_b, w_b)
+        sums = self._sums(th, i, p, shear_radius, cache=False)
+        w_b, t_b, dp_b = forces_from_sums(sums, 0.0, p["K"], p["c"], p["phi"], shear_scale)
+        return Balanced(th, self.wheel.radius * (1.0 - np.cos(th)), t_b, dp_b, w_b, sums)
+
+    def balanced_jacobian(self, p: Mapping[str, float], theta1_meas: Any, slip: Any, W: Any,
+                          slope: Any, *, shear_scale: Any = 1.0,
+                          shear_radius: Any = None) -> tuple[Balanced, dict[str, dict[str, np.ndarray]]]:
+        """``balanced`` and the derivatives {output z/T/DP: {parameter: array}} of its outputs
+        w.r.t. the seven parameters (SI), by implicit differentiation of the load balance
+        (terramechanics.jacobian): one extra pass over the nodes instead of finite differences,
+        each of which re-solves the balance."""
+        from .jacobian import balanced_derivatives
+        b = self.balanced(p, theta1_meas, slip, W, slope, shear_scale=shear_scale,
+                          shear_radius=shear_radius)
+        i = np.asarray(slip, dtype=np.float64)
+        rs = None if shear_radius is None else np.asarray(shear_radius, dtype=np.float64)
+        return b, balanced_derivatives(b.sums, b.theta1, i, dict(p), shear_scale, rs, self.nodes)

@@ -52,8 +52,15 @@ def _simpson(y: np.ndarray, h: np.ndarray) -> np.ndarray:
     return h / 3.0 * (y[:, 0] + y[:, -1] + 4.0 * y[:, 1:-1:2].sum(axis=1) + 2.0 * y[:, 2:-1:2].sum(axis=1))
 
 
-def forces(case: Case, theta1: np.ndarray, slip: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(W, T, DP) of the rigid wheel at entry angle theta1 (rad) and slip, theta2 = 0."""
+def forces(case: Case, theta1: np.ndarray, slip: np.ndarray, shear_radius: float | None = None,
+           shear_factor: np.ndarray | float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(W, T, DP) of the rigid wheel at entry angle theta1 (rad) and slip, theta2 = 0.
+
+    ``shear_radius``: the radius the soil is sheared at (grousers: r + h/2; default r), which
+    sets the shear displacement and the lever and contact length of the shear stress;
+    ``shear_factor``: a per-sample factor on the shear strength (rate-dependent shear)."""
+    rs = case.radius if shear_radius is None else float(shear_radius)
+    fac = np.broadcast_to(np.asarray(shear_factor, float), np.shape(theta1))[:, None]
     th1 = np.asarray(theta1, float)[:, None]
     i = np.asarray(slip, float)[:, None]
     thm = (case.c1 + case.c2 * i) * th1
@@ -66,23 +73,24 @@ def forces(case: Case, theta1: np.ndarray, slip: np.ndarray) -> tuple[np.ndarray
         else:   # rear: the front profile mirrored onto [0, theta_m]
             arg = np.cos(th1 - th / np.maximum(thm, 1e-300) * (th1 - thm)) - np.cos(th1)
         sigma = case.K * case.radius ** case.n * np.maximum(arg, 0.0) ** case.n
-        j = case.radius * ((th1 - th) - (1.0 - i) * (np.sin(th1) - np.sin(th)))
-        tau = (case.c + sigma * math.tan(case.phi)) * (1.0 - np.exp(-j / case.k))
+        j = rs * (th1 - th) - case.radius * (1.0 - i) * (np.sin(th1) - np.sin(th))
+        tau = fac * (case.c + sigma * math.tan(case.phi)) * (1.0 - np.exp(-j / case.k))
         h = (hi - lo)[:, 0] / (GRID - 1)
-        rb = case.radius * case.width
-        out_w = out_w + rb * _simpson(tau * np.sin(th) + sigma * np.cos(th), h)
-        out_dp = out_dp + rb * _simpson(tau * np.cos(th) - sigma * np.sin(th), h)
-        out_t = out_t + case.radius * rb * _simpson(tau, h)
+        rb, sb = case.radius * case.width, rs * case.width
+        out_w = out_w + _simpson(sb * tau * np.sin(th) + rb * sigma * np.cos(th), h)
+        out_dp = out_dp + _simpson(sb * tau * np.cos(th) - rb * sigma * np.sin(th), h)
+        out_t = out_t + rs * sb * _simpson(tau, h)
     return out_w, out_t, out_dp
 
 
-def entry_angle(case: Case, W: np.ndarray, slip: np.ndarray, iters: int = 60) -> np.ndarray:
-    """theta1 where the vertical force equals W: bisection on [1e-4, 1.0] rad."""
+def entry_angle(case: Case, W: np.ndarray, slip: np.ndarray, iters: int = 44, **kw) -> np.ndarray:
+    """theta1 where the vertical force equals W: bisection on [1e-4, 1.0] rad (44 halvings:
+    6e-14 rad)."""
     lo = np.full(W.shape, 1e-4)
     hi = np.full(W.shape, 1.0)
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
-        w_mid, _, _ = forces(case, mid, slip)
+        w_mid, _, _ = forces(case, mid, slip, **kw)
         above = w_mid > W
         hi = np.where(above, mid, hi)
         lo = np.where(above, lo, mid)
@@ -142,40 +150,115 @@ def _ar1(rng: np.random.Generator, n: int, sd: float, rho: float) -> np.ndarray:
     return e
 
 
-def simulate_case(case: Case, seed: int, effect_size: float = 0.0, duration: float = 10.0,
-                  rate_hz: float = 10.0, speed: float = 0.05) -> tuple[Log, dict]:
-    """A testbed log (one run per load) of ``case``; bulldozing hidden at ``effect_size``."""
-    rng = np.random.default_rng(seed)
-    n = int(duration * rate_hz)
-    t_all, run_all, cols = [], [], {k: [] for k in NOISE_SD}
-    truth_dp, rb_all = [], []
+EFFECTS = ("bulldozing", "slip-sinkage", "grouser", "rate-shear", "temperature-torque", "dynamics")
+# The output each planted effect is sized on: DP where the effect changes it, else the output
+# it acts on (slip-sinkage moves only the logged sinkage, temperature only the logged torque).
+SIZED_ON = {"bulldozing": "DP", "slip-sinkage": "z", "grouser": "DP", "rate-shear": "DP",
+            "temperature-torque": "T", "dynamics": "DP"}
+V_REF = 0.01          # m/s, reference slip velocity of the rate-dependent shear strength
+THETA_REF = 25.0      # degC, where the torque constant is its nominal value
+
+
+def _runs(case: Case, rng: np.random.Generator, n: int, rate_hz: float, speed: float,
+          duration: float) -> list[dict]:
+    """Per load: time, slip, load, carriage speed (with a speed change mid-run: the carriage
+    accelerates, which the dynamics effect needs), and a motor temperature warming over runs."""
+    runs = []
     for k, load in enumerate(case.loads):
+        t = np.arange(n) / rate_hz
         i = _slip_programme(case, n)
         W = load * (1.0 + 0.01 * rng.standard_normal(n))
-        th1 = entry_angle(case, W, i)
-        _, T, DP = forces(case, th1, i)
+        V = speed * (1.0 + 0.5 * np.sin(2.0 * math.pi * t / duration) ** 2)
+        temp = 25.0 + 30.0 * (k + t / duration) / len(case.loads)
+        runs.append({"t": k * (duration + 5.0) + t, "slip": i, "W": W, "V": V, "temp": temp,
+                     "omega": V / (case.radius * (1.0 - i)), "label": f"run{k + 1:02d}",
+                     "dt": 1.0 / rate_hz})
+    return runs
+
+
+def _outputs(case: Case, runs: list[dict], effect: str, size: float) -> dict[str, np.ndarray]:
+    """Logged z, T, DP over all runs with ``effect`` at magnitude ``size`` (its own parameter:
+    bulldozing scale, S, grouser height m, beta, alpha 1/K, inertia kg m^2)."""
+    z_all, t_all, dp_all = [], [], []
+    for run in runs:
+        i, W = run["slip"], run["W"]
+        kw: dict = {}
+        if effect == "grouser" and size > 0:
+            kw["shear_radius"] = case.radius + 0.5 * size
+        if effect == "rate-shear" and size != 0:
+            v_s = case.radius * run["omega"] * i
+            kw["shear_factor"] = 1.0 + size * np.log(np.maximum(v_s, 1e-6) / V_REF)
+        if kw or "contact" not in run:
+            th1 = entry_angle(case, W, i, **kw)
+            _, T, DP = forces(case, th1, i, **kw)
+            if not kw:   # the plain contact: effects that leave it alone reuse it
+                run["contact"] = (th1, T, DP)
+        else:
+            th1, T, DP = run["contact"]
         z = case.radius * (1.0 - np.cos(th1))
-        omega = speed / (case.radius * (1.0 - i))
-        t_all.append(k * (duration + 5.0) + np.arange(n) / rate_hz)
-        run_all.append(np.full(n, f"run{k + 1:02d}", dtype=object))
-        for name, v in (("normal_load", W), ("wheel_torque", T), ("sinkage", z),
-                        ("wheel_omega", omega), ("carriage_speed", np.full(n, speed))):
-            cols[name].append(v)
-        truth_dp.append(DP)
-        rb_all.append(bulldozing(case, z))
-    dp = np.concatenate(truth_dp)
-    rb = np.concatenate(rb_all)
-    scale = 0.0
-    if effect_size > 0:
-        # the scale that changes the RMS drawbar pull by effect_size
-        scale = effect_size * float(np.sqrt(np.mean(dp ** 2)) / np.sqrt(np.mean(rb ** 2)))
-    cols["drawbar_pull"] = [dp - scale * rb]
-    t = np.concatenate(t_all)
+        if effect == "bulldozing":
+            DP = DP - size * bulldozing(case, z)
+        elif effect == "slip-sinkage":
+            z = z * (1.0 + size * i)
+        elif effect == "temperature-torque":
+            # torque reported through a nominal K_t while K_t = K_t0 (1 + alpha (Theta - 25))
+            T = T / (1.0 + size * (run["temp"] - THETA_REF))
+        elif effect == "dynamics":
+            # wheel inertia J (and a carriage of mass m = J / r^2 * 50, a testbed's ratio)
+            T = T + size * np.gradient(run["omega"], run["dt"])
+            DP = DP - size * 50.0 / case.radius ** 2 * np.gradient(run["V"], run["dt"])
+        z_all.append(z)
+        t_all.append(T)
+        dp_all.append(DP)
+    return {"z": np.concatenate(z_all), "T": np.concatenate(t_all), "DP": np.concatenate(dp_all)}
+
+
+def _size_effect(case: Case, runs: list[dict], effect: str, effect_size: float,
+                 plain: dict[str, np.ndarray]) -> float:
+    """The effect's magnitude at which the RMS change of its sizing output is effect_size of
+    that output's RMS (secant iterations: the response is nonlinear for grousers and rates)."""
+    out = SIZED_ON[effect]
+    target = effect_size * float(np.sqrt(np.mean(plain[out] ** 2)))
+
+    def change(a: float) -> float:
+        return float(np.sqrt(np.mean((_outputs(case, runs, effect, a)[out] - plain[out]) ** 2)))
+
+    a0, trial = 0.0, {"bulldozing": 0.1, "slip-sinkage": 0.1, "grouser": 0.005,
+                      "rate-shear": 0.05, "temperature-torque": 0.002, "dynamics": 0.01}[effect]
+    f0, f1 = -target, change(trial) - target
+    a1 = trial
+    for _ in range(8):
+        if abs(f1) < 1e-3 * target or f1 == f0:
+            break
+        a0, a1, f0 = a1, a1 - f1 * (a1 - a0) / (f1 - f0), f1
+        a1 = max(a1, 1e-9)
+        f1 = change(a1) - target
+    return float(a1)
+
+
+def simulate_case(case: Case, seed: int, effect_size: float = 0.0, duration: float = 10.0,
+                  rate_hz: float = 10.0, speed: float = 0.05,
+                  effect: str = "bulldozing") -> tuple[Log, dict]:
+    """A testbed log (one run per load) of ``case``; ``effect`` (one of EFFECTS) hidden at the
+    magnitude that changes its sizing output (SIZED_ON) by ``effect_size`` in RMS."""
+    if effect not in EFFECTS:
+        raise ValueError(f"unknown effect {effect!r}")
+    rng = np.random.default_rng(seed)
+    n = int(duration * rate_hz)
+    runs = _runs(case, rng, n, rate_hz, speed, duration)
+    plain = _outputs(case, runs, effect, 0.0)
+    size = _size_effect(case, runs, effect, effect_size, plain) if effect_size > 0 else 0.0
+    outs = _outputs(case, runs, effect, size) if size > 0 else plain
+    cat = lambda key: np.concatenate([r[key] for r in runs])  # noqa: E731
+    t = cat("t")
+    clean = {"normal_load": cat("W"), "wheel_torque": outs["T"], "sinkage": outs["z"],
+             "wheel_omega": cat("omega"), "carriage_speed": cat("V"), "drawbar_pull": outs["DP"]}
     log = Log(channels={}, format="simulated", paths=[], meta={})
-    for name, parts in cols.items():
-        v = np.concatenate(parts)
+    for name, v in clean.items():
         log.add(name, t, v + _ar1(rng, v.size, NOISE_SD[name] * case.noise, case.rho))
-    log.add("run", t, np.concatenate(run_all))
+    log.add("motor_temperature", t, cat("temp") + 0.2 * rng.standard_normal(t.size))
+    log.add("run", t, np.concatenate([np.full(n, r["label"], dtype=object) for r in runs]))
     log.meta["geometry"] = {"wheel_radius": case.radius, "wheel_width": case.width}
     log.run = f"independent-{seed}"
-    return log, {"case": case, "bulldozing_scale": scale}
+    return log, {"case": case, "effect": effect if size > 0 else None, "magnitude": size,
+                 "bulldozing_scale": size if effect == "bulldozing" else 0.0}
