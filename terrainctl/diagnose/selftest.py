@@ -73,13 +73,14 @@ EFFECTS = [
 '''
 
 
-# Planted effects per model at realistic sizes, and how each replicate is simulated.
+# Planted effects per model and how each replicate is simulated; soil effects are sized to
+# the drawn soil (SOIL_SIZING), the values here are only their other parameters.
 SOIL_PLANTS: dict[str, dict[str, Any]] = {
     "bulldozing": {"params": {}},
     "slip-sinkage": {"params": {}},
     "grouser": {"params": {}},
-    "rate-shear": {"params": {"beta": 0.08}},
-    "dynamics": {"params": {"inertia": 0.1}},
+    "rate-shear": {"params": {}},
+    "dynamics": {"params": {}},
     "temperature-torque": {"params": {"alpha": -0.002}, "duration": 30.0,
                            "adapter": {"torque_constant": 1.2, "current_offset": 0.3}},
 }
@@ -120,16 +121,50 @@ def family_testbed(rng: np.random.Generator) -> dict[str, Any]:
             "noise_correlation_s": 0.0 if rng.random() < 0.3 else float(rng.uniform(0.2, 1.0))}
 
 
-def _bulldozing_for_dp_change(kw: dict[str, Any], seed: int, duration: float,
-                              share: float = 0.10) -> dict[str, float]:
-    """The bulldozing scale that changes the RMS drawbar pull by ``share``: the same seed
-    draws the same noise, so two simulations differ by the resistance alone."""
-    from ..simulate.testbed import simulate_testbed
+# Each planted soil effect is sized on the drawn soil's own forces: the magnitude of its
+# parameter at which the RMS change of the output it acts on is 10 % of that output's RMS
+# (DP where the effect changes DP; slip-sinkage only moves the sinkage, dynamics only the
+# shaft torque on a testbed whose carriage runs at constant speed). benchmarks/diagnose_rates.py
+# sizes its independent replicates the same way, so the two sets of rates mean the same.
+# temperature-torque is not sized so: the testbed motor warms by 2-3 K in a 30 s run, and a
+# 10 % change of the current would take alpha = -0.04/K, 20x a ferrite magnet's -0.2 %/K and
+# outside the registry's range; it is planted at that physical -0.002/K.
+SOIL_SIZING: dict[str, tuple[str, str]] = {
+    "bulldozing": ("drawbar_pull", "scale"), "slip-sinkage": ("sinkage", "S"),
+    "grouser": ("drawbar_pull", "height"), "rate-shear": ("drawbar_pull", "beta"),
+    "dynamics": ("wheel_torque", "inertia"),
+}
+SIZE_SHARE = 0.10
+
+
+def _sized_params(plant: str, kw: dict[str, Any], seed: int, duration: float,
+                  params: dict[str, float], share: float = SIZE_SHARE) -> dict[str, float]:
+    """``params`` with the plant's sizing parameter set so that the RMS change of its sizing
+    channel is ``share`` of that channel's RMS. The
+    same seed draws the same noise, so two simulations differ by the effect alone; secant
+    steps on the magnitude (grousers and rate-dependent shear act nonlinearly through the
+    load balance)."""
+    from ..simulate.testbed import EFFECT_DEFAULTS, simulate_testbed
+    channel, name = SOIL_SIZING[plant]
     plain, _ = simulate_testbed(seed=seed, duration=duration, **kw)
-    full, _ = simulate_testbed(seed=seed, duration=duration, effects=[("bulldozing", {"scale": 1.0})], **kw)
-    rb = plain["drawbar_pull"].v - full["drawbar_pull"].v
-    dp = plain["drawbar_pull"].v
-    return {"scale": float(share * np.sqrt(np.mean(dp ** 2)) / max(np.sqrt(np.mean(rb ** 2)), 1e-12))}
+    y0 = plain[channel].v
+    target = share * float(np.sqrt(np.mean(y0 ** 2)))
+
+    def change(a: float) -> float:
+        # a > 0 throughout; for slip-sinkage S > 0 is the linear law (S < 0 is Lyasko's)
+        full, _ = simulate_testbed(seed=seed, duration=duration,
+                                   effects=[(plant, {**params, name: a})], **kw)
+        return float(np.sqrt(np.mean((full[channel].v - y0) ** 2)))
+
+    a1 = abs(float(params.get(name, EFFECT_DEFAULTS[plant][name]))) or 0.01
+    a0, f0 = 0.0, -target
+    f1 = change(a1) - target
+    for _ in range(6):
+        if abs(f1) < 1e-3 * target or f1 == f0:
+            break
+        a0, a1, f0 = a1, max(a1 - f1 * (a1 - a0) / (f1 - f0), 1e-9), f1
+        f1 = change(a1) - target
+    return {**params, name: a1}
 
 
 def _soil_case(seed: int, plant: str | None, model: str) -> tuple[list[Log], dict]:
@@ -138,8 +173,8 @@ def _soil_case(seed: int, plant: str | None, model: str) -> tuple[list[Log], dic
     duration = spec.get("duration", 10.0)
     kw = family_testbed(np.random.default_rng([seed, 11]))
     params = dict(spec.get("params", {}))
-    if plant == "bulldozing":
-        params = _bulldozing_for_dp_change(kw, seed, duration)
+    if plant in SOIL_SIZING and (model == "soil" or plant == "bulldozing"):
+        params = _sized_params(plant, kw, seed, duration, params)
     eff = [(plant, params)] if plant else []
     log, _ = simulate_testbed(seed=seed, effects=eff, duration=duration, **kw)
     return [log], dict(spec.get("adapter", {}))

@@ -178,7 +178,7 @@ def _runs(case: Case, rng: np.random.Generator, n: int, rate_hz: float, speed: f
 
 def _outputs(case: Case, runs: list[dict], effect: str, size: float) -> dict[str, np.ndarray]:
     """Logged z, T, DP over all runs with ``effect`` at magnitude ``size`` (its own parameter:
-    bulldozing scale, S, grouser height m, beta, alpha 1/K, inertia kg m^2)."""
+    bulldozing scale, S, grouser height m, beta, -alpha 1/K, inertia kg m^2)."""
     z_all, t_all, dp_all = [], [], []
     for run in runs:
         i, W = run["slip"], run["W"]
@@ -202,7 +202,8 @@ def _outputs(case: Case, runs: list[dict], effect: str, size: float) -> dict[str
             z = z * (1.0 + size * i)
         elif effect == "temperature-torque":
             # torque reported through a nominal K_t while K_t = K_t0 (1 + alpha (Theta - 25))
-            T = T / (1.0 + size * (run["temp"] - THETA_REF))
+            # with alpha = -size < 0: the magnet weakens when hot
+            T = T / (1.0 - size * (run["temp"] - THETA_REF))
         elif effect == "dynamics":
             # wheel inertia J (and a carriage of mass m = J / r^2 * 50, a testbed's ratio)
             T = T + size * np.gradient(run["omega"], run["dt"])

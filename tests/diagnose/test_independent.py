@@ -86,3 +86,17 @@ def test_selftest_family_draws_cover_the_family():
     assert min(n) < 0.5 and max(n) > 1.4 and min(c) < 500 and max(c) > 5000
     assert any(d["noise_correlation_s"] == 0.0 for d in draws) and any(d["noise_correlation_s"] > 0 for d in draws)
     assert len({(d["wheel_radius"], d["wheel_width"]) for d in draws}) == 4
+
+
+@pytest.mark.parametrize("plant", ["bulldozing", "grouser", "rate-shear"])
+def test_selftest_sizes_each_soil_effect_to_ten_percent_of_its_output(plant):
+    from terrainctl.diagnose.selftest import SOIL_SIZING, _sized_params, family_testbed
+    from terrainctl.simulate.testbed import simulate_testbed
+    kw = family_testbed(np.random.default_rng([4, 11]))
+    p = _sized_params(plant, kw, 9, 10.0, {})
+    channel, _ = SOIL_SIZING[plant]
+    a, _ = simulate_testbed(seed=9, duration=10.0, **kw)
+    b, _ = simulate_testbed(seed=9, duration=10.0, effects=[(plant, p)], **kw)
+    change = np.sqrt(np.mean((b[channel].v - a[channel].v) ** 2)) / np.sqrt(np.mean(a[channel].v ** 2))
+    # the secant stops within 0.1 % of the target; 1 % leaves room for its last step
+    assert abs(change / 0.10 - 1.0) < 0.01
