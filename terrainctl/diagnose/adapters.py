@@ -110,10 +110,25 @@ def soil_forces(context: Mapping[str, Any], theta: Mapping[str, float], data: pd
     """z, T, DP (and the balanced W) of the load-balanced Wong–Reece wheel (the estimator of
     `fit --model soil --method wong-reece`) for the soil adapter's free parameters theta plus
     the parameters the user gave as known."""
+    from .model import LINEARIZE_KEY
+    lin = context.get(LINEARIZE_KEY)
+    args = (data["theta1"].to_numpy(float), data["slip"].to_numpy(float),
+            data["W"].to_numpy(float), data["balance_slope"].to_numpy(float))
+    if lin is not None and lin["name"] is not None:
+        # A Jacobian column of the engine (Composite.stacked_jacobian): the modified wheel at
+        # the expansion point plus its analytic derivative times the step, instead of a new
+        # load balance per column; exact to first order, which is all a column needs.
+        key = tuple(np.asarray(a, float).tobytes() if a is not None else None
+                    for a in (shear_scale, shear_radius))
+        if key not in lin["memo"]:
+            lin["memo"][key] = context["model"].balanced_jacobian(
+                {**context["fixed"], **lin["theta"]}, *args, shear_scale=shear_scale,
+                shear_radius=shear_radius)
+        b, d = lin["memo"][key]
+        out = b.outputs()
+        return {o: v + lin["h"] * d[o][lin["name"]] if o in d else v for o, v in out.items()}
     p = {**context["fixed"], **theta}
-    b = context["model"].balanced(p, data["theta1"].to_numpy(float), data["slip"].to_numpy(float),
-                                  data["W"].to_numpy(float), data["balance_slope"].to_numpy(float),
-                                  shear_scale=shear_scale, shear_radius=shear_radius)
+    b = context["model"].balanced(p, *args, shear_scale=shear_scale, shear_radius=shear_radius)
     return b.outputs()
 
 

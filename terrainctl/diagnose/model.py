@@ -216,16 +216,17 @@ class Composite:
     def base_theta(self, x: np.ndarray) -> dict[str, float]:
         return {p.name: float(x[i]) for i, p in enumerate(self.adapter.params)}
 
-    def apply_effects(self, x: np.ndarray, data: pd.DataFrame,
-                      plain: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    def apply_effects(self, x: np.ndarray, data: pd.DataFrame, plain: Mapping[str, np.ndarray],
+                      context: Mapping[str, Any] | None = None) -> dict[str, np.ndarray]:
         """The effects of x applied to the base model's prediction ``plain`` (at x's base
-        parameters)."""
+        parameters); ``context`` replaces the adapter's (see stacked_jacobian)."""
         base_theta = self.base_theta(x)
+        ctx = self.adapter.context if context is None else context
         pred = dict(plain)
         for e, sl in zip(self.effects, self.slices):
             ep = {k: float(v) for k, v in zip(e.parameters, x[sl])}
             pred = e.apply(ep, data, Base(pred, base_theta, self.adapter.primary, self.adapter.name,
-                                         self.adapter.context, plain))
+                                         ctx, plain))
         return pred
 
     def predict(self, x: np.ndarray, data: pd.DataFrame) -> dict[str, np.ndarray]:
@@ -253,6 +254,12 @@ class Composite:
         plain, J = got
         f0 = self._stack(self.apply_effects(x, data, plain), weights)
         out = np.empty((f0.size, len(cols)))
+        # Effects that re-run the base physics (grouser, rate-shear) see, in a base column,
+        # this request to linearise it (LINEARIZE_KEY): one analytic Jacobian of the modified
+        # model per effect and call instead of a load balance per column.
+        lin: dict[str, Any] = {"theta": self.base_theta(x), "name": None, "h": 0.0, "memo": {}}
+        ctx = {**self.adapter.context, LINEARIZE_KEY: lin}
+        names = [p.name for p in self.adapter.params]
         for j, c in enumerate(cols):
             if c < self.n_base and not self.effects:
                 out[:, j] = np.concatenate([J[o][:, c] * weights[o] for o in self.adapter.outputs])
@@ -260,8 +267,13 @@ class Composite:
             xp = x.copy()
             xp[c] = x[c] + steps[c] if x[c] + steps[c] <= self.upper[c] else x[c] - steps[c]
             h = xp[c] - x[c]
-            moved = {o: plain[o] + h * J[o][:, c] for o in plain} if c < self.n_base else plain
-            out[:, j] = (self._stack(self.apply_effects(xp, data, moved), weights) - f0) / h
+            if c < self.n_base:
+                moved = {o: plain[o] + h * J[o][:, c] for o in plain}
+                lin["name"], lin["h"] = names[c], h
+                pred = self.apply_effects(xp, data, moved, context=ctx)
+            else:
+                pred = self.apply_effects(xp, data, plain)
+            out[:, j] = (self._stack(pred, weights) - f0) / h
         return f0, out
 
 
@@ -284,6 +296,10 @@ def stack_targets(ds: Dataset, idx: np.ndarray, weights: dict[str, float]) -> np
 
 
 FD_STEP = 1e-6      # forward-difference step in scaled parameters (typical magnitude 1)
+# Context key of Composite.stacked_jacobian's request to an adapter's physics re-run by an
+# effect: {"theta": base parameters at the expansion point, "name": the base parameter moved,
+# "h": its step, "memo": per-call cache}; see adapters.soil_forces.
+LINEARIZE_KEY = "_linearize"
 # Relative RSS / step tolerance of the fits. 1e-6 of an RSS of ~3e4 (10 000 samples x 3
 # outputs in noise units) is 0.03, far below every gate (delta BIC -10, held-out gain 2.5 %);
 # scipy's 1e-8 spent up to 30 more evaluations (each a load balance) creeping along the
