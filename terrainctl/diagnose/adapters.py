@@ -125,8 +125,9 @@ def soil_forces(context: Mapping[str, Any], theta: Mapping[str, float], data: pd
                 {**context["fixed"], **lin["theta"]}, *args, shear_scale=shear_scale,
                 shear_radius=shear_radius)
         b, d = lin["memo"][key]
-        out = b.outputs()
-        return {o: v + lin["h"] * d[o][lin["name"]] if o in d else v for o, v in out.items()}
+        if d is not None:
+            out = b.outputs()
+            return {o: v + lin["h"] * d[o][lin["name"]] if o in d else v for o, v in out.items()}
     p = {**context["fixed"], **theta}
     b = context["model"].balanced(p, *args, shear_scale=shear_scale, shear_radius=shear_radius)
     return b.outputs()
@@ -204,13 +205,15 @@ class SoilAdapter(ModelAdapter):
         return {k: out[k] for k in self.outputs}
 
     def predict_jacobian(self, theta: dict[str, float], data: pd.DataFrame
-                         ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+                         ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]] | None:
         """Outputs and their analytic derivatives (implicit differentiation of the load
         balance, WongReeceModel.balanced_jacobian) w.r.t. the free parameters."""
         ctx = self.context
         b, d = ctx["model"].balanced_jacobian(
             {**ctx["fixed"], **theta}, data["theta1"].to_numpy(float), data["slip"].to_numpy(float),
             data["W"].to_numpy(float), data["balance_slope"].to_numpy(float))
+        if d is None:
+            return None     # the chord steps converged too little: finite differences
         out = b.outputs()
         names = [p.name for p in self.params]
         return ({k: out[k] for k in self.outputs},

@@ -264,8 +264,18 @@ def _estimate_wong_reece(W: np.ndarray, T: np.ndarray, theta1: np.ndarray, slip:
 
     def jac(x: np.ndarray) -> np.ndarray:
         # Analytic (implicit differentiation of the load balance): finite differences re-solved
-        # the balance once per parameter, most of the estimator's time on 10 000 samples.
+        # the balance once per parameter, most of the estimator's time on 10 000 samples. They
+        # remain where the chord steps converge too little for the implicit derivative.
         _, d = model.balanced_jacobian(params_of(x), th1, i, W, slope)
+        if d is None:
+            f0 = resid(x)
+            out = np.empty((f0.size, x.size))
+            for k in range(x.size):
+                h = 1.5e-8 * max(1.0, abs(x[k]))
+                xp = x.copy()
+                xp[k] = x[k] + h if x[k] + h <= hi[k] else x[k] - h
+                out[:, k] = (resid(xp) - f0) / (xp[k] - x[k])
+            return out
         chain = [_dfrom_fit(p, u) for p, u in zip(free, x)]
         return np.vstack([np.column_stack([d[o][p] * g for p, g in zip(free, chain)]) / scales[o]
                           for o in outputs])

@@ -18,7 +18,11 @@ W, T and DP are linear in the modulus M = K r^n, in c and in M tan phi given the
 The load balance W(theta1, p) = W_meas is differentiated implicitly at the balanced entry
 angle: d theta1/dp = -(dW/dp)/(dW/d theta1). WongReeceModel.balanced reaches the balance by
 two chord-Newton steps, so this is the derivative of the exactly balanced model; the two
-differ by the balance's remaining error (tests/terramechanics/test_jacobian.py bounds it).
+differ by about the steps' contraction factor squared, (1 - s/s_chord)^2 with s the true
+d ln W / d ln theta1 and s_chord the steps' fixed slope (0.3 % on a typical testbed fit).
+Far from the start's parameters the chord converges badly (a slip-sinkage log fitted with
+phi on its bound: factor 0.26, ln W still 0.23 off) and the callers differentiate by finite
+differences instead (WongReeceModel.balanced_jacobian returns no derivatives).
 """
 
 from __future__ import annotations
@@ -179,6 +183,9 @@ def balanced_derivatives(sums: ContactSums, theta1: np.ndarray, slip: np.ndarray
         res["z"][name] = dz_dth * dtheta
         res["T"][name] = part["T"] + dth["T"] * dtheta
         res["DP"][name] = part["DP"] + dth["DP"] * dtheta
+    # d ln W / d ln theta1 at the balance: how far the chord steps' slope is from it says how
+    # well the steps converged (model.WongReeceModel.balanced_jacobian)
+    res["balance"] = {"slope": theta1 * dth["W"] / np.maximum(np.abs(fp["W"]), 1e-300)}
     return res
 
 

@@ -46,6 +46,9 @@ REPORT_UNITS: dict[str, tuple[str, float]] = {
 }
 NEWTON_STEPS = 2
 NEWTON_CLIP = 0.7      # ln theta1 per step
+# Largest contraction factor squared of the chord steps at which the implicit derivative of the
+# balance stands for the steps' own (its relative error is about that factor): 2 %.
+BALANCE_JACOBIAN_TOL = 0.02
 
 
 def to_fit(name: str, v: float) -> float:
@@ -90,6 +93,8 @@ class Balanced:
     W: np.ndarray
     # the contact sums at the balanced theta1 (what balanced_jacobian differentiates)
     sums: ContactSums | None = field(default=None, repr=False, compare=False)
+    # samples where a chord step was clipped (the steps' result is then far from the balance)
+    clipped: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def outputs(self) -> dict[str, np.ndarray]:
         return {"z": self.z, "T": self.T, "DP": self.DP, "W": self.W}
@@ -158,26 +163,41 @@ class WongReeceModel:
         ln_w = np.log(np.asarray(W, dtype=np.float64))
         sl = np.asarray(slope, dtype=np.float64)
         u = np.log(th_m)
+        clipped = np.zeros(u.shape, dtype=bool)
         for step in range(NEWTON_STEPS):
             th = th_m if step == 0 else np.exp(u)
             w_u, _, _ = self.forces(p, th, i, shear_scale=shear_scale, shear_radius=shear_radius,
                                     cache=step == 0)
-            u = u - np.clip((np.log(np.maximum(w_u, 1e-300)) - ln_w) / sl, -NEWTON_CLIP, NEWTON_CLIP)
+            du = (np.log(np.maximum(w_u, 1e-300)) - ln_w) / sl
+            clipped |= np.abs(du) >= NEWTON_CLIP
+            u = u - np.clip(du, -NEWTON_CLIP, NEWTON_CLIP)
         th = np.exp(u)
         sums = self._sums(th, i, p, shear_radius, cache=False)
         w_b, t_b, dp_b = forces_from_sums(sums, 0.0, p["K"], p["c"], p["phi"], shear_scale)
-        return Balanced(th, self.wheel.radius * (1.0 - np.cos(th)), t_b, dp_b, w_b, sums)
+        return Balanced(th, self.wheel.radius * (1.0 - np.cos(th)), t_b, dp_b, w_b, sums, clipped)
 
     def balanced_jacobian(self, p: Mapping[str, float], theta1_meas: Any, slip: Any, W: Any,
-                          slope: Any, *, shear_scale: Any = 1.0,
-                          shear_radius: Any = None) -> tuple[Balanced, dict[str, dict[str, np.ndarray]]]:
+                          slope: Any, *, shear_scale: Any = 1.0, shear_radius: Any = None
+                          ) -> tuple[Balanced, dict[str, dict[str, np.ndarray]] | None]:
         """``balanced`` and the derivatives {output z/T/DP: {parameter: array}} of its outputs
         w.r.t. the seven parameters (SI), by implicit differentiation of the load balance
         (terramechanics.jacobian): one extra pass over the nodes instead of finite differences,
-        each of which re-solves the balance."""
+        each of which re-solves the balance.
+
+        The derivatives are None where the chord steps did not converge well enough for the
+        implicit derivative to stand for theirs: a step clipped, or the contraction factor
+        squared (1 - s/slope)^2 above BALANCE_JACOBIAN_TOL for some sample (s the true
+        d ln W / d ln theta1 there); callers then take finite differences."""
         from .jacobian import balanced_derivatives
         b = self.balanced(p, theta1_meas, slip, W, slope, shear_scale=shear_scale,
                           shear_radius=shear_radius)
+        if b.clipped is not None and b.clipped.any():
+            return b, None
         i = np.asarray(slip, dtype=np.float64)
         rs = None if shear_radius is None else np.asarray(shear_radius, dtype=np.float64)
-        return b, balanced_derivatives(b.sums, b.theta1, i, dict(p), shear_scale, rs, self.nodes)
+        d = balanced_derivatives(b.sums, b.theta1, i, dict(p), shear_scale, rs, self.nodes)
+        s_true = d.pop("balance")["slope"]
+        contraction2 = (1.0 - s_true / np.asarray(slope, dtype=np.float64)) ** 2
+        if not np.all(np.isfinite(contraction2)) or float(np.max(contraction2)) > BALANCE_JACOBIAN_TOL:
+            return b, None
+        return b, d
