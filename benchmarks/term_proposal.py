@@ -70,22 +70,39 @@ def replicate(case: str, seed: int) -> dict:
     terms = prop["terms"]
     base = d["baseline"]["heldout_rmse"]
     row = {"case": case, "seed": seed, "verdict": d["verdict"], "effect": d["effect"],
+           "selected": d["selected"], "dropped": [e["name"] for e in prop["dropped_effects"]],
            "proposed": [t["expression"] for t in terms], "cpu_s": round(cpu, 2),
            "heldout_base": base, "heldout_after_proposal": prop["heldout_rmse_after"]}
     row["right_channels"] = bool(terms) and all(c in terms[0]["channels"] for c in channels)
+    off = prop["offsets"]
+    row["offsets"] = None if off is None else {k: off[k] for k in ("passes", "heldout_gain", "p_adj")}
     if truth is not None:
-        tr = diagnose(logs, model, max_steps=1, with_terms=[truth]).to_dict()
-        key = next(k for k in tr["after"]["params"] if k.endswith("." + truth.split("*")[0].split()[-1]))
-        lo, hi = tr["after"]["param_ci"][key]
-        row.update({"true_value": value, "fitted": tr["after"]["params"][key], "ci": [lo, hi],
-                    "covered": bool(lo <= value <= hi),
-                    "heldout_true_term": tr["after"]["heldout_rmse"]})
-        cut_true = base - tr["after"]["heldout_rmse"]
+        row.update(coverage(logs, model, truth, value))
+        cut_true = base - row["heldout_true_term"]
         cut_prop = base - prop["heldout_rmse_after"]
         row["cut_ratio"] = cut_prop / cut_true if cut_true > 0 else float("nan")
-        row["heldout_true_term"] = tr["after"]["heldout_rmse"]
         row.update(alone(logs, model, row))
     return row
+
+
+def coverage(logs: list, model: str, truth: str, value: float) -> dict:
+    """--with-term with the true expression: the coefficient and its 95 % interval, and the
+    held-out error, as ``diagnose(..., with_terms=[truth])`` reports them in ``after`` (the
+    model with the term; the registry screen, black box and views after it change nothing
+    there, so they are not run)."""
+    from terrainctl.diagnose.adapters import get_adapter
+    from terrainctl.diagnose.engine import forward_select
+    from terrainctl.diagnose.terms import term_effect
+    adapter = get_adapter(model)
+    ds = adapter.dataset(list(logs))
+    adapter = adapter.bound(ds)
+    term = term_effect(truth, adapter, ds)
+    state = forward_select(adapter, ds, [], [term], max_steps=0).forced
+    key = f"{term.name}.{next(iter(term.parameters))}"
+    lo, hi = state.ci()[key]
+    return {"true_value": value, "fitted": state.params()[key], "ci": [lo, hi],
+            "covered": bool(lo <= value <= hi),
+            "heldout_true_term": state.metrics[ds.primary].heldout_rmse}
 
 
 def alone(logs: list, model: str, row: dict) -> dict:
@@ -94,7 +111,7 @@ def alone(logs: list, model: str, row: dict) -> dict:
     from terrainctl.diagnose import diagnose
     if not row["proposed"]:
         return {"cut_ratio_alone": 0.0}
-    d = diagnose(logs, model, max_steps=1, with_terms=row["proposed"]).to_dict()
+    d = diagnose(logs, model, max_steps=0, with_terms=row["proposed"]).to_dict()
     cut_true = row["heldout_base"] - row["heldout_true_term"]
     cut = row["heldout_base"] - d["after"]["heldout_rmse"]
     return {"heldout_proposed_alone": d["after"]["heldout_rmse"],
@@ -112,6 +129,20 @@ def wilson(k: int, n: int) -> tuple[float, float]:
     return max(0.0, c - h), min(1.0, c + h)
 
 
+def offsets_pass(row: dict) -> bool:
+    return bool(row.get("offsets") and row["offsets"]["passes"])
+
+
+def bias(rs: list[dict]) -> str:
+    """Mean and spread of the fitted coefficient against the mean of its 95 % interval
+    half-widths / 1.96 (what the interval states, as a normal standard error)."""
+    est = np.array([r["fitted"] for r in rs])
+    se = np.array([(r["ci"][1] - r["ci"][0]) / (2 * 1.959964) for r in rs])
+    v = rs[0]["true_value"]
+    return (f"fitted mean {est.mean():.4g} (truth {v:g}), sd {est.std(ddof=1):.3g} across "
+            f"replicates, mean interval half-width / 1.96 {se.mean():.3g}")
+
+
 def summary(rows: list[dict]) -> list[str]:
     out = []
     for case in CASES:
@@ -120,17 +151,28 @@ def summary(rows: list[dict]) -> list[str]:
             continue
         n = len(rs)
         if CASES[case][1] is None:
-            k = sum(bool(r["proposed"]) for r in rs)
+            k = sum(bool(r["proposed"]) or offsets_pass(r) for r in rs)
             lo, hi = wilson(k, n)
-            out.append(f"{case}: a term proposed in {k}/{n} ({100 * k / n:.0f} %, 95 % CI "
-                       f"{100 * lo:.0f}-{100 * hi:.0f} %); verdicts "
+            out.append(f"{case}: a term or per-run offsets proposed in {k}/{n} ({100 * k / n:.0f} "
+                       f"%, 95 % CI {100 * lo:.0f}-{100 * hi:.0f} %; offsets alone "
+                       f"{sum(offsets_pass(r) for r in rs)}); verdicts "
                        + ", ".join(f"{v} {sum(r['verdict'] == v for r in rs)}"
                                    for v in sorted({r['verdict'] for r in rs})))
             continue
-        k = sum(r["right_channels"] for r in rs)
-        lo, hi = wilson(k, n)
         kc = sum(r["covered"] for r in rs)
         clo, chi = wilson(kc, n)
+        if "right_channels" not in rs[0]:        # --coverage-only rows
+            out.append(f"{case}: --with-term CI covers the truth in {kc}/{n} ({100 * kc / n:.0f} %, "
+                       f"CI {100 * clo:.0f}-{100 * chi:.0f} %); {bias(rs)}")
+            continue
+        k = sum(r["right_channels"] for r in rs)
+        lo, hi = wilson(k, n)
+        kp = sum(bool(r["selected"]) for r in rs)
+        out.append(f"{case}: verdicts " + ", ".join(f"{v} {sum(r['verdict'] == v for r in rs)}"
+                                                    for v in sorted({r['verdict'] for r in rs}))
+                   + f"; a registry effect left beside the term in {kp}/{n}, dropped as its "
+                   f"proxy in {sum(bool(r['dropped']) for r in rs)}/{n}; per-run offsets passed "
+                   f"in {sum(offsets_pass(r) for r in rs)}/{n}")
         ratios = [r["cut_ratio"] for r in rs if math.isfinite(r["cut_ratio"])]
         k80 = sum(x >= 0.8 for x in ratios)
         rlo, rhi = wilson(k80, len(ratios))
@@ -143,9 +185,11 @@ def summary(rows: list[dict]) -> list[str]:
                    f"{np.median(ratios):.2f}; proposed term(s) alone >= 80 % in {s80}/{len(solo)} "
                    f"(CI {100 * slo:.0f}-{100 * shi:.0f} %, median "
                    f"{np.median(solo) if solo else float('nan'):.2f}); --with-term CI covers the truth in {kc}/{n} "
-                   f"({100 * kc / n:.0f} %, CI {100 * clo:.0f}-{100 * chi:.0f} %)")
-    cpu = [r["cpu_s"] for r in rows]
-    out.append(f"diagnose --propose CPU per replicate: median {np.median(cpu):.1f} s, max {max(cpu):.1f} s")
+                   f"({100 * kc / n:.0f} %, CI {100 * clo:.0f}-{100 * chi:.0f} %); {bias(rs)}")
+    cpu = [r["cpu_s"] for r in rows if "cpu_s" in r]
+    if cpu:
+        out.append(f"diagnose --propose CPU per replicate: median {np.median(cpu):.1f} s, max "
+                   f"{max(cpu):.1f} s")
     return out
 
 
@@ -156,8 +200,20 @@ def main() -> None:
     ap.add_argument("--seed0", type=int, default=500)
     ap.add_argument("--alone-from", help="JSON lines of an earlier run: add the proposed terms' "
                                          "own cut (cut_ratio_alone) and summarise")
+    ap.add_argument("--coverage-only", action="store_true",
+                    help="only --with-term with the true expression (cases with an effect)")
     a = ap.parse_args()
     rows = []
+    if a.coverage_only:
+        for case in a.case or [c for c in CASES if CASES[c][1] is not None]:
+            model, truth, value, _ = CASES[case]
+            for r in range(a.replicates):
+                row = {"case": case, "seed": a.seed0 + r,
+                       **coverage(case_logs(case, a.seed0 + r), model, truth, value)}
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+        print("\n".join(summary(rows)), flush=True)
+        return
     if a.alone_from:
         import pathlib
         for line in pathlib.Path(a.alone_from).read_text().splitlines():

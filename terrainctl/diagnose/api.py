@@ -29,10 +29,12 @@ VERDICTS = ("missing-effect", "no-missing-effect", "unexplained-structure")
 
 def summary(state: State, ds: Dataset) -> dict[str, Any]:
     m = state.metrics[ds.primary]
-    se = state.stderr()
     p = state.params()
+    ci = state.ci()
     return {"fit_percent": m.fit_percent, "heldout_rmse": m.heldout_rmse, "params": p,
-            "param_ci": {k: [p[k] - 1.96 * se[k], p[k] + 1.96 * se[k]] for k in p},
+            "param_ci": {k: list(ci[k]) for k in p},
+            "param_ci_method": "run jackknife (CR3), t(runs - 1)" if state.cov_run is not None
+            else "HAC sandwich, normal",
             "rmse": m.rmse, "bias": m.bias, "heldout_fit_percent": m.heldout_fit_percent,
             "heldout_bias": m.heldout_bias, "primary": ds.primary,
             "outputs": {o: mm.to_dict() for o, mm in state.metrics.items()},
@@ -99,12 +101,12 @@ def make_registry(model: str, effects_files: Sequence[str | Path] = ()) -> Regis
 
 def parameter_shifts(before: State, after: State) -> list[dict[str, Any]]:
     pb, pa = before.params(), after.params()
-    sb, sa = before.stderr(), after.stderr()
+    cb, ca = before.ci(), after.ci()
     out = []
     for k in pa:
-        row = {"name": k, "after": pa[k], "after_ci": [pa[k] - 1.96 * sa[k], pa[k] + 1.96 * sa[k]]}
+        row = {"name": k, "after": pa[k], "after_ci": list(ca[k])}
         if k in pb:
-            row.update({"before": pb[k], "before_ci": [pb[k] - 1.96 * sb[k], pb[k] + 1.96 * sb[k]],
+            row.update({"before": pb[k], "before_ci": list(cb[k]),
                         "shift": pa[k] - pb[k]})
         else:
             row.update({"before": None, "before_ci": None, "shift": None})
@@ -153,6 +155,52 @@ def verdict_message(verdict: str, effect: str | None, cands: list[Candidate],
 
 
 UNITS = {"DP": "N", "T": "N*m", "W": "N", "current": "A"}
+
+
+def _drop_proxies(adapter: ModelAdapter, ds: Dataset, sel: Selection, proposal: Any,
+                  cands: list[Candidate], n_registry: int, exact_cv: bool, verdict: str, msg: str,
+                  rs: ResidualStructure) -> tuple[str | None, str, str]:
+    """Registry effects accepted before the proposed term(s) are tested again given them
+    (diagnose/backward.py); the dropped ones leave ``sel.selected``, the candidate rows say why,
+    and the proposal and verdict are refreshed from the model that is left."""
+    from .backward import drop_proxies
+    terms = [t.expression for t in proposal.terms]
+    final, dropped = drop_proxies(adapter, ds, proposal.final, sel.selected, terms,
+                                  n_tests=n_registry, exact_cv=exact_cv)
+    if not dropped:
+        return (sel.selected[0] if sel.selected else None), verdict, msg
+    names = {d.name for d in dropped}
+    left = [n for n in sel.selected if n not in names]
+    if left:
+        from .backward import without
+        before = final
+        for t in proposal.terms:
+            before = without(adapter, ds, before, t.candidate.name, exact_cv)
+    else:
+        before = sel.forced or sel.base
+    proposal.refresh(final, dropped, before.metrics[ds.primary].heldout_rmse)
+    for c in cands:
+        d = next((d for d in dropped if d.name == c.name), None)
+        if d is not None:
+            c.accepted = False
+            c.reason = (f"accepted, then dropped given {'; '.join(terms)}: "
+                        f"{d.candidate.reason}")
+    sel.selected[:] = left
+    sel.final = final
+    what = ", ".join(f"{d.name} (held-out gain {100 * d.candidate.heldout_gain:+.1f} % given the "
+                     "term)" for d in dropped)
+    if sel.selected:
+        effect = sel.selected[0]
+        c = next(c for c in cands if c.name == effect)
+        if verdict != "missing-effect":
+            return effect, verdict, f"{msg}; dropped as a proxy of the proposed term: {what}"
+        return effect, verdict, (f"missing: {effect} (held-out RMSE {_fmt_pct(c.heldout_rmse_change)})"
+                                 f"; add with --with {effect}; dropped as a proxy of the proposed "
+                                 f"term: {what}")
+    return None, "unexplained-structure", (
+        f"no registered effect is missing once the proposed term is in (dropped as its proxy: "
+        f"{what}); structure remains that no registered effect explains (black-box r2_cv "
+        f"{rs.r2_cv:.2f})")
 
 
 def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
@@ -221,7 +269,10 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
     if propose or rs.present:
         from .terms import propose_terms
         proposal = propose_terms(adapter, ds, sel.final, exact_cv=exact_cv, unit=unit)
-        if proposal.terms and verdict == "no-missing-effect":
+        if proposal.terms and sel.selected:
+            effect, verdict, msg = _drop_proxies(adapter, ds, sel, proposal, cands, len(effects),
+                                                 exact_cv, verdict, msg, rs)
+        if proposal.found and verdict == "no-missing-effect":
             # A library term that passes the gates is structure no registered effect explains,
             # whatever the (weak) black box said.
             verdict = "unexplained-structure"

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
+from scipy import stats as sps
 from scipy.optimize import lsq_linear
 
 from ..threads import single_thread
@@ -68,6 +69,7 @@ class CV:
     sse: np.ndarray                 # weighted stacked SSE per fold
     pred: dict[str, np.ndarray]     # held-out predictions per output (physical units)
     refits: int = 0                 # folds whose one-step update was not trusted and refitted
+    x: list[np.ndarray] = field(default_factory=list)   # each fold's parameter vector
 
 
 @dataclass
@@ -80,6 +82,7 @@ class State:
     cv: CV
     cov: np.ndarray                 # HAC sandwich covariance of the parameters
     metrics: dict[str, Metrics]     # per output
+    cov_run: np.ndarray | None = None   # delete-one-run jackknife (CR3), leave-one-run-out only
 
     @property
     def names(self) -> list[str]:
@@ -91,6 +94,19 @@ class State:
     def stderr(self) -> dict[str, float]:
         d = np.sqrt(np.clip(np.diag(self.cov), 0, None))
         return {n: float(s) for n, s in zip(self.names, d)}
+
+    def ci(self, level: float = 0.95) -> dict[str, tuple[float, float]]:
+        """Each parameter's interval: from the run jackknife with a t reference on (runs - 1)
+        degrees of freedom when there is one, else from the HAC covariance (normal); see
+        run_jackknife."""
+        p = self.params()
+        if self.cov_run is not None:
+            se = np.sqrt(np.clip(np.diag(self.cov_run), 0, None))
+            q = float(sps.t.ppf(0.5 + level / 2, len(self.cv.x) - 1))
+        else:
+            se = np.sqrt(np.clip(np.diag(self.cov), 0, None))
+            q = float(sps.norm.ppf(0.5 + level / 2))
+        return {n: (p[n] - q * float(s), p[n] + q * float(s)) for n, s in zip(self.names, se)}
 
     def effect_params(self, effect: Effect) -> dict[str, float]:
         p = self.params()
@@ -134,7 +150,30 @@ def build_state(adapter: ModelAdapter, ds: Dataset, effects: Sequence[Effect],
     cv = cross_validate(comp, res, ds, weights, exact=exact_cv)
     cov = sandwich(res.jac, r, len(ds.outputs), ds.run_codes, comp.scale)
     mets = {o: metrics(ds.y(o), pred[o], cv.pred[o]) for o in ds.outputs}
-    return State(comp, res, weights, pred, r, cv, cov, mets)
+    cov_run = run_jackknife(res.x, cv.x) if ds.fold_kind == "leave-one-run-out" else None
+    return State(comp, res, weights, pred, r, cv, cov, mets, cov_run)
+
+
+# Fewest runs for the jackknife intervals (below, the HAC covariance with a normal reference).
+JACKKNIFE_RUNS = 5
+
+
+def run_jackknife(x: np.ndarray, fold_x: Sequence[np.ndarray]) -> np.ndarray | None:
+    """Delete-one-run jackknife covariance (G-1)/G sum_g (x_g - x)(x_g - x)' (CR3, centred at
+    the full-data estimate) from the leave-one-run-out fold estimates.
+
+    Why not the HAC sandwich for intervals: its Bartlett kernel within runs does not see
+    misfit that is shared within a run and differs between runs (a soil model's residual on
+    one load), which a term persistent within a run (a battery level per run) picks up. Over
+    replicates the testbed coefficients scattered 1.3-1.4 times their HAC standard errors
+    (docs/diagnose.md, "Measured: proposal, nulls and --with-term"). CR3 with a t(G-1) reference
+    is the few-cluster choice of MacKinnon, Nielsen and Webb (2023); the cluster sandwich
+    (CR1) cannot serve here, its meat has rank G - 1 with as many parameters as runs."""
+    if len(fold_x) < JACKKNIFE_RUNS:
+        return None
+    D = np.array(fold_x) - x[None, :]
+    G = D.shape[0]
+    return (G - 1) / G * (D.T @ D)
 
 
 def _stack_rows(idx: np.ndarray, n: int, n_out: int) -> np.ndarray:
@@ -161,6 +200,7 @@ def cross_validate(comp: Composite, res: FitResult, ds: Dataset, weights: dict[s
     sse = np.zeros(len(ds.folds))
     pred = {o: np.full(n, np.nan) for o in ds.outputs}
     refits = 0
+    xs: list[np.ndarray] = []
     for k, (train, test) in enumerate(ds.folds):
         xk = fit(comp, ds, train, weights, res.x).x if exact else None
         if xk is None:
@@ -173,12 +213,13 @@ def cross_validate(comp: Composite, res: FitResult, ds: Dataset, weights: dict[s
             if not _step_trusted(comp, ds, train, weights, r[rows], Js[rows], sol.x, xk):
                 xk = fit(comp, ds, train, weights, res.x).x
                 refits += 1
+        xs.append(xk)
         pk = comp.predict(xk, ds.frame.iloc[test])
         e = np.concatenate([(ds.y(o)[test] - pk[o]) * weights[o] for o in ds.outputs])
         sse[k] = float(e @ e)
         for o in ds.outputs:
             pred[o][test] = pk[o]
-    return CV(sse, pred, refits)
+    return CV(sse, pred, refits, xs)
 
 
 def _step_trusted(comp: Composite, ds: Dataset, train: np.ndarray, weights: dict[str, float],

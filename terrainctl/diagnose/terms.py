@@ -265,9 +265,39 @@ class Proposal:
     heldout_rmse_before: float
     heldout_rmse_after: float
     final: State = field(repr=False, default=None)  # type: ignore[assignment]
+    dropped: list[Any] = field(default_factory=list)   # backward.Dropped: registry proxies
+    offsets: Any = None           # offsets.Offsets: the per-run offset candidate, when testable
+
+    @property
+    def found(self) -> bool:
+        """A term or the per-run offsets passed the gates."""
+        return bool(self.terms) or bool(self.offsets is not None and self.offsets.passes)
+
+    def refresh(self, final: State, dropped: Sequence[Any], before: float) -> None:
+        """Values, intervals and the held-out error from ``final`` (the model left after the
+        registry effects that were proxies of the terms were dropped); ``before``: the held-out
+        error of that model without the terms."""
+        p, ci = final.params(), final.ci()
+        for t in self.terms:
+            key = f"{t.candidate.name}.{t.param}"
+            t.value = p[key]
+            t.ci = ci[key]
+        self.final = final
+        self.heldout_rmse_after = final.metrics[self.output].heldout_rmse
+        self.heldout_rmse_before = before
+        self.dropped = list(self.dropped) + list(dropped)
 
     def message(self) -> str:
+        off = ""
+        if self.offsets is not None and self.offsets.passes:
+            o = self.offsets
+            off = (f"; {self.output} differs between runs by a constant no channel explains "
+                   f"(per-run offsets, sd {float(np.std(o.values)):.3g} {self.unit}, within-run "
+                   f"held-out gain {100 * o.heldout_gain:+.0f} %): a sensor re-zeroed between "
+                   "runs or a run-level condition the log does not record")
         if not self.terms:
+            if off:
+                return f"no channel term passes the gates{off}"
             return (f"the term library ({self.library_size} candidates from the log's channels) "
                     "holds nothing that passes the gates")
         b, a = self.heldout_rmse_before, self.heldout_rmse_after
@@ -275,13 +305,15 @@ class Proposal:
         keep = " ".join(f"--with-term {t.expression!r}" for t in self.terms)
         return (f"proposed: {'; '.join(t.expression for t in self.terms)} (held-out "
                 f"{self.output} RMSE {b:.3g} -> {a:.3g} {self.unit}, {100 * ch:+.0f} %); "
-                f"keep with {keep}")
+                f"keep with {keep}{off}")
 
     def to_dict(self) -> dict[str, Any]:
         return {"output": self.output, "unit": self.unit, "library_size": self.library_size,
                 "terms": [t.to_dict() for t in self.terms], "steps": self.steps,
                 "heldout_rmse_before": self.heldout_rmse_before,
                 "heldout_rmse_after": self.heldout_rmse_after,
+                "dropped_effects": [d.to_dict() for d in self.dropped],
+                "offsets": self.offsets.to_dict() if self.offsets is not None else None,
                 "message": self.message()}
 
 
@@ -369,7 +401,7 @@ def _propose(adapter: ModelAdapter, ds: Dataset, state: State, exact_cv: bool, m
         current = scr.states[best.name]
         remaining = [t for j, t in enumerate(remaining) if j != i_best]
     terms = []
-    p, se = current.params(), current.stderr()
+    p, ci = current.params(), current.ci()
     out_unit = parse_unit(COLUMN_UNITS.get(ds.primary, ""))
     for lt, eff, cand in chosen:
         (pname,) = list(eff.parameters)
@@ -377,9 +409,11 @@ def _propose(adapter: ModelAdapter, ds: Dataset, state: State, exact_cv: bool, m
         cu = "?" if lt.unit is None or out_unit is None else format_unit(_mul(out_unit, lt.unit, -1))
         terms.append(ProposedTerm(eff.equation, f"{ds.primary} += {pname} {lt.equation}", ds.primary,
                                   lt.channels, pname, p[key],
-                                  (p[key] - 1.96 * se[key], p[key] + 1.96 * se[key]), cu, cand))
+                                  ci[key], cu, cand))
+    from .offsets import screen_offsets
+    offsets = screen_offsets(ds, current, n_tests=len(library) + 1, unit=unit)
     return Proposal(ds.primary, unit, len(library), terms, steps, before,
-                    current.metrics[ds.primary].heldout_rmse, current)
+                    current.metrics[ds.primary].heldout_rmse, current, offsets=offsets)
 
 
 def proposal_lines(prop: Mapping[str, Any]) -> list[str]:
@@ -405,6 +439,10 @@ def proposal_lines(prop: Mapping[str, Any]) -> list[str]:
         out.append(f"  proposed: {t['equation']}")
         out.append(f"      {pn} = {pv['value']:.4g} [{pv['ci'][0]:.4g}, {pv['ci'][1]:.4g}] {pv['unit']}"
                    f"  (held-out gain {100 * t['heldout_gain']:+.1f} %)")
+    off = prop.get("offsets")
+    if off is not None:
+        from .offsets import Offsets
+        out.append("  last candidate: " + Offsets(**off).line())
     if prop["terms"]:
         out.append(f"  held-out {prop['output']} RMSE {prop['heldout_rmse_before']:.4g} -> "
                    f"{prop['heldout_rmse_after']:.4g} {prop['unit']} with the proposed term(s)")
