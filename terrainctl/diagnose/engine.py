@@ -19,7 +19,7 @@ from scipy.optimize import lsq_linear
 from ..threads import single_thread
 from .effects import Effect
 from .model import Composite, Dataset, FitResult, ModelAdapter, fit, jacobian_fd, stack_targets
-from .stats import andrews_bandwidth, hac_meat, holm, run_slices, score_test
+from .stats import andrews_bandwidth, hac_meat, holm, run_jackknife, run_slices, score_test
 
 ALPHA = 0.05
 # Held-out MSE gain needed. diagnose.md used 1 %; on 15 s testbed runs 1 % let 2 of 20 null
@@ -152,28 +152,6 @@ def build_state(adapter: ModelAdapter, ds: Dataset, effects: Sequence[Effect],
     mets = {o: metrics(ds.y(o), pred[o], cv.pred[o]) for o in ds.outputs}
     cov_run = run_jackknife(res.x, cv.x) if ds.fold_kind == "leave-one-run-out" else None
     return State(comp, res, weights, pred, r, cv, cov, mets, cov_run)
-
-
-# Fewest runs for the jackknife intervals (below, the HAC covariance with a normal reference).
-JACKKNIFE_RUNS = 5
-
-
-def run_jackknife(x: np.ndarray, fold_x: Sequence[np.ndarray]) -> np.ndarray | None:
-    """Delete-one-run jackknife covariance (G-1)/G sum_g (x_g - x)(x_g - x)' (CR3, centred at
-    the full-data estimate) from the leave-one-run-out fold estimates.
-
-    Why not the HAC sandwich for intervals: its Bartlett kernel within runs does not see
-    misfit that is shared within a run and differs between runs (a soil model's residual on
-    one load), which a term persistent within a run (a battery level per run) picks up. Over
-    replicates the testbed coefficients scattered 1.3-1.4 times their HAC standard errors
-    (docs/diagnose.md, "Measured: proposal, nulls and --with-term"). CR3 with a t(G-1) reference
-    is the few-cluster choice of MacKinnon, Nielsen and Webb (2023); the cluster sandwich
-    (CR1) cannot serve here, its meat has rank G - 1 with as many parameters as runs."""
-    if len(fold_x) < JACKKNIFE_RUNS:
-        return None
-    D = np.array(fold_x) - x[None, :]
-    G = D.shape[0]
-    return (G - 1) / G * (D.T @ D)
 
 
 def _stack_rows(idx: np.ndarray, n: int, n_out: int) -> np.ndarray:

@@ -10,6 +10,7 @@ data (see docs/diagnose.md).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,6 +88,28 @@ def cluster_meat(U: np.ndarray, runs: np.ndarray) -> np.ndarray:
         s = U[idx].sum(axis=0)
         S += np.outer(s, s)
     return S
+
+
+# Fewest runs for the jackknife intervals (below, the HAC covariance with a normal reference).
+JACKKNIFE_RUNS = 5
+
+
+def run_jackknife(x: np.ndarray, fold_x: Sequence[np.ndarray]) -> np.ndarray | None:
+    """Delete-one-run jackknife covariance (G-1)/G sum_g (x_g - x)(x_g - x)' (CR3, centred at
+    the full-data estimate) from the leave-one-run-out fold estimates.
+
+    Why not the HAC sandwich for intervals: its Bartlett kernel within runs does not see
+    misfit that is shared within a run and differs between runs (a soil model's residual on
+    one load), which a term persistent within a run (a battery level per run) picks up. Over
+    replicates the testbed coefficients scattered 1.3-1.4 times their HAC standard errors
+    (docs/diagnose.md, "Measured: proposal, nulls and --with-term"). CR3 with a t(G-1) reference
+    is the few-cluster choice of MacKinnon, Nielsen and Webb (2023); the cluster sandwich
+    (CR1) cannot serve here, its meat has rank G - 1 with as many parameters as runs."""
+    if len(fold_x) < JACKKNIFE_RUNS:
+        return None
+    D = np.array(fold_x) - x[None, :]
+    G = D.shape[0]
+    return (G - 1) / G * (D.T @ D)
 
 
 def residualize(G: np.ndarray, J: np.ndarray) -> np.ndarray:
