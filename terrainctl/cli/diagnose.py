@@ -33,8 +33,13 @@ def _shown(value: Optional[float], unit: str) -> tuple[str, float]:
     return u, (value * f if value is not None else float("nan"))
 
 
-def _param_lines(params: dict, ci: dict, units: dict) -> list[str]:
-    out = [f"  {'parameter':<28} {'value':>11} {'95 % HAC interval':>25}  unit"]
+def _interval_kind(summary: dict) -> str:
+    """'jackknife' (delete-one-run, t reference) or 'HAC' (single runs, time-block folds)."""
+    return "jackknife" if summary.get("param_ci_method", "").startswith("run jackknife") else "HAC"
+
+
+def _param_lines(params: dict, ci: dict, units: dict, kind: str = "HAC") -> list[str]:
+    out = [f"  {'parameter':<28} {'value':>11} {'95 % ' + kind + ' interval':>25}  unit"]
     for k, v in params.items():
         u, val = _shown(v, units.get(k, ""))
         _, lo = _shown(ci[k][0], units.get(k, ""))
@@ -56,12 +61,13 @@ def _print_human(d: dict) -> None:
     out.append(f"baseline: fit {_num(b['fit_percent'], '.1f')} %  RMSE {_num(b['rmse'])}  "
                f"held-out RMSE {_num(b['heldout_rmse'])}  held-out fit {_num(b['heldout_fit_percent'], '.1f')} %")
     if not d["after"]:
-        out.extend(_param_lines(b["params"], b["param_ci"], b.get("param_units", {})))
+        out.extend(_param_lines(b["params"], b["param_ci"], b.get("param_units", {}),
+                                _interval_kind(b)))
     if d["after"]:
         a = d["after"]
         out.append(f"with {' + '.join(d['with'])}: fit {_num(a['fit_percent'], '.1f')} %  RMSE {_num(a['rmse'])}  "
                    f"held-out RMSE {_num(a['heldout_rmse'])}  held-out fit {_num(a['heldout_fit_percent'], '.1f')} %")
-        out.append("parameter shifts (95 % HAC intervals):")
+        out.append(f"parameter shifts (95 % {_interval_kind(a)} intervals):")
         units = a.get("param_units", {})
         for s in d["parameter_shifts"]:
             u, after = _shown(s["after"], units.get(s["name"], ""))
