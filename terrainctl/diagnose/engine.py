@@ -13,12 +13,13 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
+from scipy import stats as sps
 from scipy.optimize import lsq_linear
 
 from ..threads import single_thread
 from .effects import Effect
 from .model import Composite, Dataset, FitResult, ModelAdapter, fit, jacobian_fd, stack_targets
-from .stats import andrews_bandwidth, hac_meat, holm, run_slices, score_test
+from .stats import andrews_bandwidth, hac_meat, holm, run_jackknife, run_slices, score_test
 
 ALPHA = 0.05
 # Held-out MSE gain needed. diagnose.md used 1 %; on 15 s testbed runs 1 % let 2 of 20 null
@@ -68,6 +69,7 @@ class CV:
     sse: np.ndarray                 # weighted stacked SSE per fold
     pred: dict[str, np.ndarray]     # held-out predictions per output (physical units)
     refits: int = 0                 # folds whose one-step update was not trusted and refitted
+    x: list[np.ndarray] = field(default_factory=list)   # each fold's parameter vector
 
 
 @dataclass
@@ -80,6 +82,7 @@ class State:
     cv: CV
     cov: np.ndarray                 # HAC sandwich covariance of the parameters
     metrics: dict[str, Metrics]     # per output
+    cov_run: np.ndarray | None = None   # delete-one-run jackknife (CR3), leave-one-run-out only
 
     @property
     def names(self) -> list[str]:
@@ -91,6 +94,19 @@ class State:
     def stderr(self) -> dict[str, float]:
         d = np.sqrt(np.clip(np.diag(self.cov), 0, None))
         return {n: float(s) for n, s in zip(self.names, d)}
+
+    def ci(self, level: float = 0.95) -> dict[str, tuple[float, float]]:
+        """Each parameter's interval: from the run jackknife with a t reference on (runs - 1)
+        degrees of freedom when there is one, else from the HAC covariance (normal); see
+        run_jackknife."""
+        p = self.params()
+        if self.cov_run is not None:
+            se = np.sqrt(np.clip(np.diag(self.cov_run), 0, None))
+            q = float(sps.t.ppf(0.5 + level / 2, len(self.cv.x) - 1))
+        else:
+            se = np.sqrt(np.clip(np.diag(self.cov), 0, None))
+            q = float(sps.norm.ppf(0.5 + level / 2))
+        return {n: (p[n] - q * float(s), p[n] + q * float(s)) for n, s in zip(self.names, se)}
 
     def effect_params(self, effect: Effect) -> dict[str, float]:
         p = self.params()
@@ -134,7 +150,8 @@ def build_state(adapter: ModelAdapter, ds: Dataset, effects: Sequence[Effect],
     cv = cross_validate(comp, res, ds, weights, exact=exact_cv)
     cov = sandwich(res.jac, r, len(ds.outputs), ds.run_codes, comp.scale)
     mets = {o: metrics(ds.y(o), pred[o], cv.pred[o]) for o in ds.outputs}
-    return State(comp, res, weights, pred, r, cv, cov, mets)
+    cov_run = run_jackknife(res.x, cv.x) if ds.fold_kind == "leave-one-run-out" else None
+    return State(comp, res, weights, pred, r, cv, cov, mets, cov_run)
 
 
 def _stack_rows(idx: np.ndarray, n: int, n_out: int) -> np.ndarray:
@@ -161,6 +178,7 @@ def cross_validate(comp: Composite, res: FitResult, ds: Dataset, weights: dict[s
     sse = np.zeros(len(ds.folds))
     pred = {o: np.full(n, np.nan) for o in ds.outputs}
     refits = 0
+    xs: list[np.ndarray] = []
     for k, (train, test) in enumerate(ds.folds):
         xk = fit(comp, ds, train, weights, res.x).x if exact else None
         if xk is None:
@@ -173,12 +191,13 @@ def cross_validate(comp: Composite, res: FitResult, ds: Dataset, weights: dict[s
             if not _step_trusted(comp, ds, train, weights, r[rows], Js[rows], sol.x, xk):
                 xk = fit(comp, ds, train, weights, res.x).x
                 refits += 1
+        xs.append(xk)
         pk = comp.predict(xk, ds.frame.iloc[test])
         e = np.concatenate([(ds.y(o)[test] - pk[o]) * weights[o] for o in ds.outputs])
         sse[k] = float(e @ e)
         for o in ds.outputs:
             pred[o][test] = pk[o]
-    return CV(sse, pred, refits)
+    return CV(sse, pred, refits, xs)
 
 
 def _step_trusted(comp: Composite, ds: Dataset, train: np.ndarray, weights: dict[str, float],
