@@ -11,16 +11,18 @@ Verdicts:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
 from ..errors import UsageError
 from .adapters import get_adapter
+from .bootstrap import bootstrap_maxt
 from .effects import Effect, Registry, builtin_registry, load_effects_file
-from .engine import Candidate, Selection, State, bootstrap_maxt, forward_select
+from .engine import Candidate, Selection, State, forward_select
 from .model import Dataset, ModelAdapter
 from .views import ResidualStructure, Views, residual_structure, residual_views
 
