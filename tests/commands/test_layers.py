@@ -48,7 +48,8 @@ def test_nothing_outside_cli_imports_cli():
     offenders = []
     for path in sorted(PKG.rglob("*.py")):
         rel = path.relative_to(PKG.parent).with_suffix("")
-        if rel.parts[1] == "cli":
+        # cli/ itself, and ``python -m terrainctl``: the entry point sits above every layer
+        if rel.parts[1] in ("cli", "__main__"):
             continue
         names = imported_modules(path.read_text(encoding="utf-8"), ".".join(rel.parts))
         offenders += [f"{rel}: {n}" for n in names if _is_cli(n)]
