@@ -198,12 +198,28 @@ def _stopping_signals() -> Iterator[None]:
 
     def _raise(signum: int, _frame: Any) -> None:
         raise Interrupted(signum)
-    old = {sig: signal.signal(sig, _raise) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    old = {sig: signal.signal(sig, _raise) for sig in _STOP_SIGNALS}
     try:
         yield
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
+
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Stop signals arriving inside are delivered when it ends (POSIX; elsewhere a no-op)."""
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _run_and_stream(jobs: list, records: list[dict], stdout: Any, ndjson: bool, command: str,
@@ -231,10 +247,13 @@ def _run_and_stream(jobs: list, records: list[dict], stdout: Any, ndjson: bool, 
             task = progress.add_task("batch", total=len(jobs), failed=0)
         nfail = 0
         for rec in stream:
-            records.append(rec)
-            if ndjson:
-                stdout.write(json.dumps(to_jsonable(rec), allow_nan=False) + "\n")
-                stdout.flush()
+            # A stop signal between keeping a record and printing it would put a log in the
+            # table that the NDJSON stream never showed: the two happen with the signals held.
+            with _signals_held():
+                records.append(rec)
+                if ndjson:
+                    stdout.write(json.dumps(to_jsonable(rec), allow_nan=False) + "\n")
+                    stdout.flush()
             if rec["status"] == FAILED:
                 nfail += 1
                 say(f"{rec['log']}: failed (exit {rec['exit_code']}): {rec['error']}")
