@@ -425,11 +425,14 @@ class _Env:
         return self.data[n].to_numpy(float)
 
     def derived(self, fn: str, n: str) -> np.ndarray:
+        import pandas as pd
+
         from .views import time_smooth
         v = self.data[n].to_numpy(float)
         t = self.data["t"].to_numpy(float)
-        runs = self.data["run"].astype(str).to_numpy()
-        codes = np.unique(runs, return_inverse=True)[1]
+        # Hashing the labels, not sorting them (np.unique on strings took 10 ms of every
+        # evaluation on 10 000 samples); the codes only group the rows by run.
+        codes = pd.factorize(self.data["run"].astype(str))[0]
         if fn == "smooth":
             return time_smooth(v, t, codes, SMOOTH_HALF_WIDTH_S)
         out = np.zeros_like(v)

@@ -31,15 +31,22 @@ from typing import Any
 
 import numpy as np
 
-from .wong_reece import CHUNK, ContactSums, _gauss, contact_sums
+from .wong_reece import ContactSums, _gauss, contact_sums
 
+# Samples per block of the derivative pass (its temporaries stay in cache).
+CHUNK = 512
 SUMS = ("s_cos", "s_sin", "e_sin", "es_sin", "e_cos", "es_cos", "e", "es")
 DIRECTIONS = ("theta1", "theta_m", "n", "k")
 
 
 def _dsums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray, n: np.ndarray,
                 kk: np.ndarray, thm: np.ndarray, r: float, nodes: int) -> np.ndarray:
-    """(4 directions, 8 sums, samples): d sums / d (theta1 at fixed theta_m, theta_m, n, k)."""
+    """(4 directions, 8 sums, samples): d sums / d (theta1 at fixed theta_m, theta_m, n, k).
+
+    The rear stress angle theta1 - x (theta1 - theta_m) is the front node of the mirrored x
+    (the rule is symmetric), so its cosine, sine and the stress shape come from the front half.
+    The node derivatives of theta_m and theta1 are constant vectors over the nodes, so the
+    terms where only the nodes move (X d cos th, X d sin th) are matrix products with them."""
     x, w = _gauss(nodes)
     m = x.size
     zero = np.zeros(m)
@@ -47,40 +54,48 @@ def _dsums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray,
     rear = th2[:, None] + (thm - th2)[:, None] * x[None, :]
     th = np.concatenate([rear, front], axis=1)
     g = np.concatenate([(thm - th2)[:, None] * w[None, :], (th1 - thm)[:, None] * w[None, :]], axis=1)
-    a = np.concatenate([th1[:, None] - x[None, :] * (th1 - thm)[:, None], front], axis=1)
     C, Sn = np.cos(th), np.sin(th)
-    arg = np.maximum(np.cos(a) - np.cos(th1)[:, None], 0.0)
-    pos = arg > 0
-    safe = np.where(pos, arg, 1.0)
-    S = np.where(pos, safe ** n[:, None], 0.0)
-    dS_darg = np.where(pos, n[:, None] * S / safe, 0.0)
+    sin_a = np.concatenate([Sn[:, m:][:, ::-1], Sn[:, m:]], axis=1)
+    arg_f = np.maximum(C[:, m:] - np.cos(th1)[:, None], 0.0)
+    pos_f = arg_f > 0
+    safe_f = np.where(pos_f, arg_f, 1.0)
+    S_f = np.where(pos_f, safe_f ** (n[0] if np.all(n == n[0]) else n[:, None]), 0.0)
+    L_f = np.where(pos_f, np.log(safe_f), 0.0)
+    S, safe, L = (np.concatenate([a[:, ::-1], a], axis=1) for a in (S_f, safe_f, L_f))
+    dS_darg = n[:, None] * S / safe
     jd = rs[:, None] * (th1[:, None] - th) - r * (1.0 - i)[:, None] * (np.sin(th1)[:, None] - Sn)
     Ex = np.exp(-jd / kk[:, None])
     E = 1.0 - Ex
     P, Q = g * S, g * E
     R = P * E
-    # per-direction node derivatives (theta1 at fixed theta_m; theta_m)
-    geo = {
-        "theta1": (np.concatenate([zero, x]), np.concatenate([zero, w]), np.concatenate([1.0 - x, x]), 1.0),
-        "theta_m": (np.concatenate([x, 1.0 - x]), np.concatenate([w, -w]), np.concatenate([x, 1.0 - x]), 0.0),
-    }
+    # per-direction node derivatives (theta1 at fixed theta_m; theta_m): dth, dg, da, d1
+    geo = (
+        (np.concatenate([zero, x]), np.concatenate([zero, w]), np.concatenate([1.0 - x, x]), 1.0),
+        (np.concatenate([x, 1.0 - x]), np.concatenate([w, -w]), np.concatenate([x, 1.0 - x]), 0.0),
+    )
+    dth_all = np.stack([geo[0][0], geo[1][0]], axis=1)                  # (2m, 2)
+    # sum X dC = -(X sin th) . dth, sum X dSn = (X cos th) . dth, for X = P, Q, R
+    moved = np.stack([P * Sn, P * C, Q * Sn, Q * C, R * Sn, R * C]) @ dth_all   # (6, s, 2)
+    node = {"PdC": -moved[0], "PdSn": moved[1], "QdSn": moved[3], "QdC": -moved[2],
+            "RdSn": moved[5], "RdC": -moved[4]}
     out = np.empty((4, 8, th1.size))
     dot = lambda u, v: np.einsum("ij,ij->i", u, v)  # noqa: E731
-    for q, (dth, dg, da, d1) in enumerate(geo.values()):
+    sin1, cos1 = np.sin(th1)[:, None], np.cos(th1)[:, None]
+    ri = r * (1.0 - i)[:, None]
+    for q, (dth, dg, da, d1) in enumerate(geo):
         dth2 = dth[None, :]
-        darg = -np.sin(a) * da[None, :] + d1 * np.sin(th1)[:, None]
-        dS = dS_darg * darg
-        dj = rs[:, None] * (d1 - dth2) - r * (1.0 - i)[:, None] * (d1 * np.cos(th1)[:, None] - C * dth2)
+        dS = dS_darg * (d1 * sin1 - sin_a * da[None, :])
+        dj = rs[:, None] * (d1 - dth2) - ri * (d1 * cos1 - C * dth2)
         dE = Ex * dj / kk[:, None]
         dP = dg[None, :] * S + g * dS
         dQ = dg[None, :] * E + g * dE
         dR = dP * E + P * dE
-        dC, dSn = -Sn * dth2, C * dth2
-        out[q] = [dot(dP, C) + dot(P, dC), dot(dP, Sn) + dot(P, dSn), dot(dQ, Sn) + dot(Q, dSn),
-                  dot(dR, Sn) + dot(R, dSn), dot(dQ, C) + dot(Q, dC), dot(dR, C) + dot(R, dC),
+        out[q] = [dot(dP, C) + node["PdC"][:, q], dot(dP, Sn) + node["PdSn"][:, q],
+                  dot(dQ, Sn) + node["QdSn"][:, q], dot(dR, Sn) + node["RdSn"][:, q],
+                  dot(dQ, C) + node["QdC"][:, q], dot(dR, C) + node["RdC"][:, q],
                   dQ.sum(axis=1), dR.sum(axis=1)]
     # n: only s moves; k: only E moves
-    dP = g * np.where(pos, S * np.log(safe), 0.0)
+    dP = P * L
     dR = dP * E
     out[2] = [dot(dP, C), dot(dP, Sn), np.zeros(th1.size), dot(dR, Sn), np.zeros(th1.size),
               dot(dR, C), np.zeros(th1.size), dR.sum(axis=1)]

@@ -15,7 +15,11 @@ it is the largest error source).
 ``WongReeceModel`` owns a small cache of contact sums (wong_reece.ContactSums) keyed by their
 exact inputs: the first Newton step starts at the measured theta1 and depends only on n, k,
 c1, c2 and the shear radius, so columns of c, phi and K (and effects that only scale shear)
-reuse its quadrature. The cache lives on the model object, never at module level.
+reuse its quadrature. It also keeps the last load-balanced evaluations (``EvaluationCache``),
+with their derivatives once asked for: a least-squares fit evaluates the residual and then the
+Jacobian at the same point, the engine predicts at a fit's optimum again for its held-out folds
+and every candidate effect is linearised at the same base optimum. Both caches live on the
+model object, never at module level, and hand out read-only arrays.
 """
 
 from __future__ import annotations
@@ -100,8 +104,68 @@ class Balanced:
         return {"z": self.z, "T": self.T, "DP": self.DP, "W": self.W}
 
 
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+def _freeze_balanced(b: Balanced) -> Balanced:
+    for a in (b.theta1, b.z, b.T, b.DP, b.W, b.clipped):
+        if a is not None:
+            _frozen(a)
+    if b.sums is not None:
+        for name in ("s_cos", "s_sin", "e_sin", "es_sin", "e_cos", "es_cos", "e", "es", "rs", "n"):
+            _frozen(getattr(b.sums, name))
+    return b
+
+
+class EvaluationCache:
+    """Recent evaluations keyed by a tuple of scalars and by the exact content of their input
+    arrays, as a segmented LRU: an entry asked for again moves to a protected segment, so the
+    few points evaluated over and over (a base optimum every candidate is linearised at) stay
+    while one-off evaluations (a fold's trial point) pass through the probation segment."""
+
+    def __init__(self, budget_bytes: float, probation: int = 6, protected: int = 4) -> None:
+        self.budget = float(budget_bytes)
+        self.sizes = (int(probation), int(protected))
+        self._probation: list[list[Any]] = []    # [key, arrays, value], newest first
+        self._protected: list[list[Any]] = []
+
+    @staticmethod
+    def _same(a0: tuple[np.ndarray, ...], arrays: tuple[np.ndarray, ...]) -> bool:
+        return len(a0) == len(arrays) and all(
+            a.shape == b.shape and np.array_equal(a, b) for a, b in zip(a0, arrays))
+
+    def get(self, key: tuple, arrays: tuple[np.ndarray, ...]) -> list[Any] | None:
+        """The entry [key, arrays, value] (value may be updated in place), or None."""
+        for seg in (self._protected, self._probation):
+            for pos, entry in enumerate(seg):
+                if entry[0] == key and self._same(entry[1], arrays):
+                    seg.pop(pos)
+                    self._protected.insert(0, entry)
+                    self._trim(arrays)
+                    return entry
+        return None
+
+    def put(self, key: tuple, arrays: tuple[np.ndarray, ...], value: Any) -> list[Any]:
+        entry = [key, tuple(np.array(a, dtype=np.float64) for a in arrays), value]
+        self._probation.insert(0, entry)
+        self._trim(arrays)
+        return entry
+
+    def _trim(self, arrays: tuple[np.ndarray, ...]) -> None:
+        # ~60 float arrays of the sample count per entry (inputs, outputs, sums, derivatives)
+        size = max((a.size for a in arrays), default=1)
+        keep = int(max(1, self.budget // (480 * max(size, 1))))
+        n_prot = min(self.sizes[1], max(keep // 2, 1))
+        while len(self._protected) > n_prot:
+            self._probation.insert(0, self._protected.pop())
+        del self._probation[max(min(self.sizes[0], keep - len(self._protected)), 0):]
+
+
 class WongReeceModel:
-    """Wong–Reece wheel on one wheel, with its own contact-sum cache (see module doc)."""
+    """Wong–Reece wheel on one wheel, with its own contact-sum and evaluation caches (see
+    module doc)."""
 
     def __init__(self, wheel: Wheel, nodes: int = 8, max_entries: int = 6,
                  budget_bytes: float = 64e6) -> None:
@@ -110,6 +174,7 @@ class WongReeceModel:
         self.max_entries = int(max_entries)
         self.budget = float(budget_bytes)
         self._entries: list[tuple[tuple, tuple[np.ndarray, ...], ContactSums]] = []
+        self._evaluations = EvaluationCache(budget_bytes)
 
     def to_dict(self) -> dict[str, Any]:
         return {"model": "Wong-Reece, load-balanced", "wheel": self.wheel.to_dict(),
@@ -154,10 +219,34 @@ class WongReeceModel:
         return np.clip((np.log(np.maximum(w_hi, 1e-300)) - np.log(np.maximum(w_lo, 1e-300))) / h,
                        0.3, 10.0)
 
+    def _evaluation(self, p: Mapping[str, float], theta1_meas: Any, slip: Any, W: Any,
+                    slope: Any, shear_scale: Any, shear_radius: Any) -> list[Any]:
+        """The cache entry [key, arrays, {"balanced": ..., maybe "derivatives": ...}] of one
+        load-balanced evaluation, computed when not kept."""
+        arrays = [np.asarray(a, dtype=np.float64) for a in (theta1_meas, slip, W, slope)]
+        key: list[Any] = [tuple(sorted((k, float(v)) for k, v in p.items()))]
+        for extra in (shear_scale, shear_radius):
+            a = None if extra is None else np.asarray(extra, dtype=np.float64)
+            if a is not None and a.ndim:
+                arrays.append(a)
+                key.append("array")
+            else:
+                key.append(None if a is None else float(a))
+        got = self._evaluations.get(tuple(key), tuple(arrays))
+        if got is None:
+            b = self._balance(p, theta1_meas, slip, W, slope, shear_scale, shear_radius)
+            got = self._evaluations.put(tuple(key), tuple(arrays), {"balanced": _freeze_balanced(b)})
+        return got
+
     def balanced(self, p: Mapping[str, float], theta1_meas: Any, slip: Any, W: Any,
                  slope: Any, *, shear_scale: Any = 1.0, shear_radius: Any = None) -> Balanced:
         """theta1 from the W balance (NEWTON_STEPS chord steps from the measured theta1), then
-        z, T, DP there."""
+        z, T, DP there (read-only arrays, possibly shared with earlier calls)."""
+        return self._evaluation(p, theta1_meas, slip, W, slope, shear_scale,
+                                shear_radius)[2]["balanced"]
+
+    def _balance(self, p: Mapping[str, float], theta1_meas: Any, slip: Any, W: Any,
+                 slope: Any, shear_scale: Any, shear_radius: Any) -> Balanced:
         i = np.asarray(slip, dtype=np.float64)
         th_m = np.asarray(theta1_meas, dtype=np.float64)
         ln_w = np.log(np.asarray(W, dtype=np.float64))
@@ -188,16 +277,22 @@ class WongReeceModel:
         implicit derivative to stand for theirs: a step clipped, or the contraction factor
         squared (1 - s/slope)^2 above BALANCE_JACOBIAN_TOL for some sample (s the true
         d ln W / d ln theta1 there); callers then take finite differences."""
+        entry = self._evaluation(p, theta1_meas, slip, W, slope, shear_scale, shear_radius)[2]
+        b = entry["balanced"]
+        if "derivatives" not in entry:
+            entry["derivatives"] = self._derivatives(b, p, slip, slope, shear_scale, shear_radius)
+        return b, entry["derivatives"]
+
+    def _derivatives(self, b: Balanced, p: Mapping[str, float], slip: Any, slope: Any,
+                     shear_scale: Any, shear_radius: Any) -> dict[str, dict[str, np.ndarray]] | None:
         from .jacobian import balanced_derivatives
-        b = self.balanced(p, theta1_meas, slip, W, slope, shear_scale=shear_scale,
-                          shear_radius=shear_radius)
         if b.clipped is not None and b.clipped.any():
-            return b, None
+            return None
         i = np.asarray(slip, dtype=np.float64)
         rs = None if shear_radius is None else np.asarray(shear_radius, dtype=np.float64)
         d = balanced_derivatives(b.sums, b.theta1, i, dict(p), shear_scale, rs, self.nodes)
         s_true = d.pop("balance")["slope"]
         contraction2 = (1.0 - s_true / np.asarray(slope, dtype=np.float64)) ** 2
         if not np.all(np.isfinite(contraction2)) or float(np.max(contraction2)) > BALANCE_JACOBIAN_TOL:
-            return b, None
-        return b, d
+            return None
+        return {o: {k: _frozen(v) for k, v in col.items()} for o, col in d.items()}

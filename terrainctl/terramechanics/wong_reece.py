@@ -47,13 +47,15 @@ def _leggauss01(m: int) -> tuple[np.ndarray, np.ndarray]:
     return x, w
 
 
-# The default order is a constant table (leggauss costs ~0.6 ms, as much as a forward pass over
-# a thousand samples); another order is computed when asked for, and not kept.
-_GL_DEFAULT = _leggauss01(DEFAULT_NODES)
+# The orders the fits use (8, the estimator's and diagnose's) and the default are constant
+# tables: leggauss costs ~0.2-0.6 ms, as much as a forward pass over a few hundred samples, and
+# the fits ask for the rule thousands of times. Another order is computed when asked for.
+_GL_TABLES = {m: _leggauss01(m) for m in (8, DEFAULT_NODES)}
 
 
 def _gauss(m: int) -> tuple[np.ndarray, np.ndarray]:
-    return _GL_DEFAULT if m == DEFAULT_NODES else _leggauss01(m)
+    got = _GL_TABLES.get(m)
+    return got if got is not None else _leggauss01(m)
 
 
 def soil_params(soil: SoilLike) -> dict[str, Any]:
@@ -101,7 +103,7 @@ def wheel_forces(theta1: Any, slip: Any, soil: SoilLike, wheel: Wheel, c1: Any, 
     return forces_from_sums(sums, p["k_c"], p["k_phi"], p["c"], p["phi"], shear_scale)
 
 
-CHUNK = 512
+CHUNK = 2048
 
 
 @dataclass(frozen=True)
@@ -152,12 +154,15 @@ def contact_sums(theta1: Any, slip: Any, wheel: Wheel, c1: Any, c2: Any, n: Any,
     nn, kk, cc1, cc2 = flat(n), flat(k), flat(c1), flat(c2)
     out = np.empty((8, size))
     x, w = _gauss(nodes)
-    # Blocks of CHUNK samples keep the (samples x nodes) temporaries in cache: ~2.5x faster
-    # than one pass over 10 000 samples.
+    # Blocks of CHUNK samples keep the (samples x nodes) arrays in cache, and they live in one
+    # workspace for the whole call (written in place): with fresh temporaries per block, 512
+    # samples were fastest, with the workspace 2048 (10.7 ms per 10 000 samples, 8 nodes,
+    # against 12.9 ms before).
+    work = np.empty((_WORK_ARRAYS, min(CHUNK, size), 2 * x.size))
     for lo in range(0, size, CHUNK):
         sl = slice(lo, min(lo + CHUNK, size))
         out[:, sl] = _sums_flat(th1[sl], i[sl], th2[sl], rs[sl], nn[sl], kk[sl], cc1[sl],
-                                cc2[sl], r, x, w)
+                                cc2[sl], r, x, w, work)
     return ContactSums(*out, rs=rs, n=nn, radius=r, width=b, shape=tuple(shape))
 
 
@@ -183,31 +188,52 @@ def forces_from_sums(sums: ContactSums, k_c: Any, k_phi: Any, c: Any, phi: Any,
     return W.reshape(shape), T.reshape(shape), DP.reshape(shape)
 
 
+_WORK_ARRAYS = 6
+
+
 def _sums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray, n: np.ndarray,
                kk: np.ndarray, c1: np.ndarray, c2: np.ndarray, r: float,
-               x: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """The eight contact sums of one block of samples; ``x``, ``w`` the quadrature on [0, 1]."""
-    thm = np.clip((c1 + c2 * i) * th1, th2, th1)
-    # Front [theta_m, theta1] and rear [theta2, theta_m] on one (size, 2m) grid.
-    front = thm[:, None] + (th1 - thm)[:, None] * x[None, :]
-    rear = th2[:, None] + (thm - th2)[:, None] * x[None, :]
-    th = np.concatenate([rear, front], axis=1)
-    wt = np.concatenate([(thm - th2)[:, None] * w[None, :], (th1 - thm)[:, None] * w[None, :]], axis=1)
+               x: np.ndarray, w: np.ndarray, work: np.ndarray | None = None) -> np.ndarray:
+    """The eight contact sums of one block of samples; ``x``, ``w`` the quadrature on [0, 1]
+    (symmetric: x[m-1-j] = 1 - x[j]), ``work`` room for _WORK_ARRAYS (block x 2m) arrays.
 
-    m = x.size
-    cos_t, sin_t = np.cos(th), np.sin(th)
-    span_rear = np.where(thm > th2, thm - th2, 1.0)
-    th_eq = th1[:, None] - (rear - th2[:, None]) * ((th1 - thm) / span_rear)[:, None]
-    arg = np.concatenate([np.cos(th_eq), cos_t[:, m:]], axis=1) - np.cos(th1)[:, None]
-    np.maximum(arg, 0.0, out=arg)
+    Rear nodes [theta2, theta_m] and front nodes [theta_m, theta1] share one (block, 2m) grid.
+    The rear stress is the front's law at the mapped angle theta1 - x (theta1 - theta_m), which
+    is the front node of the mirrored x: the stress shape is computed on the front half only."""
+    m, s = x.size, th1.size
+    if work is None or work.shape[1] < s:
+        work = np.empty((_WORK_ARRAYS, s, 2 * m))
+    th, wt, cos_t, sin_t, S, E = (work[k, :s] for k in range(_WORK_ARRAYS))
+    thm = np.clip((c1 + c2 * i) * th1, th2, th1)
+    np.multiply((thm - th2)[:, None], x, out=th[:, :m])
+    th[:, :m] += th2[:, None]
+    np.multiply((th1 - thm)[:, None], x, out=th[:, m:])
+    th[:, m:] += thm[:, None]
+    np.multiply((thm - th2)[:, None], w, out=wt[:, :m])
+    np.multiply((th1 - thm)[:, None], w, out=wt[:, m:])
+    np.cos(th, out=cos_t)
+    np.sin(th, out=sin_t)
+    front = S[:, m:]
+    np.subtract(cos_t[:, m:], np.cos(th1)[:, None], out=front)
+    np.maximum(front, 0.0, out=front)
     # One exponent for all samples is the usual case, and a scalar power is ~3x faster.
-    ws = wt * (arg ** n[0] if np.all(n == n[0]) else arg ** n[:, None])
-    jdisp = rs[:, None] * (th1[:, None] - th) - r * (1.0 - i)[:, None] * (np.sin(th1)[:, None] - sin_t)
-    mob = -np.expm1(-jdisp / kk[:, None])
-    we, wes = wt * mob, ws * mob
+    np.power(front, n[0] if np.all(n == n[0]) else n[:, None], out=front)
+    S[:, :m] = front[:, ::-1]
+    S *= wt                                           # S: w s
+    # shear displacement j = r_s (theta1 - th) - r (1 - i)(sin theta1 - sin th), E = 1 - e^(-j/k)
+    np.subtract(th1[:, None], th, out=E)
+    E *= rs[:, None]
+    np.subtract(np.sin(th1)[:, None], sin_t, out=th)  # th no longer needed
+    th *= (r * (1.0 - i))[:, None]
+    E -= th
+    np.divide(E, -kk[:, None], out=E)
+    np.expm1(E, out=E)
+    np.negative(E, out=E)
+    wt *= E                                           # wt: w E
+    np.multiply(S, E, out=th)                         # th: w s E
     dot = lambda a, c: np.einsum("ij,ij->i", a, c)  # noqa: E731
-    return np.stack([dot(ws, cos_t), dot(ws, sin_t), dot(we, sin_t), dot(wes, sin_t),
-                     dot(we, cos_t), dot(wes, cos_t), we.sum(axis=1), wes.sum(axis=1)])
+    return np.stack([dot(S, cos_t), dot(S, sin_t), dot(wt, sin_t), dot(th, sin_t),
+                     dot(wt, cos_t), dot(th, cos_t), wt.sum(axis=1), th.sum(axis=1)])
 
 
 THETA1_MIN = 1e-5      # rad: below this the wheel is on rigid ground for every practical load
