@@ -157,10 +157,11 @@ class EvaluationCache:
         # ~60 float arrays of the sample count per entry (inputs, outputs, sums, derivatives)
         size = max((a.size for a in arrays), default=1)
         keep = int(max(1, self.budget // (480 * max(size, 1))))
-        n_prot = min(self.sizes[1], max(keep // 2, 1))
+        n_prot = min(self.sizes[1], keep // 2)
         while len(self._protected) > n_prot:
             self._probation.insert(0, self._protected.pop())
-        del self._probation[max(min(self.sizes[0], keep - len(self._protected)), 0):]
+        # the newest evaluation always stays: its Jacobian is usually asked for next
+        del self._probation[max(min(self.sizes[0], keep - len(self._protected)), 1):]
 
 
 class WongReeceModel:
@@ -182,20 +183,20 @@ class WongReeceModel:
 
     # -- quadrature --------------------------------------------------------------------
     def _sums(self, theta1: np.ndarray, slip: np.ndarray, p: Mapping[str, float],
-              shear_radius: Any, cache: bool) -> ContactSums:
+              shear_radius: Any, cache: bool, load_only: bool = False) -> ContactSums:
         rs = None if shear_radius is None else np.asarray(shear_radius, dtype=np.float64)
         if not cache:
             return contact_sums(theta1, slip, self.wheel, p["c1"], p["c2"], p["n"], p["k"],
-                                shear_radius=rs, nodes=self.nodes)
+                                shear_radius=rs, nodes=self.nodes, load_only=load_only)
         arrays = (theta1, slip) + ((rs,) if rs is not None and rs.ndim else ())
         key = (float(p["c1"]), float(p["c2"]), float(p["n"]), float(p["k"]),
-               None if rs is None or rs.ndim else float(rs), len(arrays))
+               None if rs is None or rs.ndim else float(rs), len(arrays), load_only)
         for pos, (k0, a0, sums) in enumerate(self._entries):
             if k0 == key and all(a.shape == b.shape and np.array_equal(a, b) for a, b in zip(a0, arrays)):
                 self._entries.insert(0, self._entries.pop(pos))
                 return sums
         sums = contact_sums(theta1, slip, self.wheel, p["c1"], p["c2"], p["n"], p["k"],
-                            shear_radius=rs, nodes=self.nodes)
+                            shear_radius=rs, nodes=self.nodes, load_only=load_only)
         # ~12 float arrays per entry: keep within the memory budget on large datasets.
         keep = int(max(1, min(self.max_entries, self.budget // (96 * max(theta1.size, 1)))))
         self._entries = [(key, tuple(a.copy() for a in arrays), sums)] + self._entries[:keep - 1]
@@ -209,13 +210,21 @@ class WongReeceModel:
         sums = self._sums(th, i, p, shear_radius, cache)
         return forces_from_sums(sums, 0.0, p["K"], p["c"], p["phi"], shear_scale)
 
+    def load(self, p: Mapping[str, float], theta1: Any, slip: Any, *, shear_scale: Any = 1.0,
+             shear_radius: Any = None, cache: bool = False) -> np.ndarray:
+        """W at entry angle theta1 (as ``forces``, from the load's three contact sums only)."""
+        th = np.asarray(theta1, dtype=np.float64)
+        i = np.asarray(slip, dtype=np.float64)
+        sums = self._sums(th, i, p, shear_radius, cache, load_only=True)
+        return forces_from_sums(sums, 0.0, p["K"], p["c"], p["phi"], shear_scale)[0]
+
     # -- load balance ------------------------------------------------------------------
     def balance_slope(self, p: Mapping[str, float], theta1: Any, slip: Any,
                       h: float = 0.01) -> np.ndarray:
         """d ln W / d ln theta1 per sample at parameters p (the chord of the Newton steps)."""
         th = np.asarray(theta1, dtype=np.float64)
-        w_lo, _, _ = self.forces(p, th, slip)
-        w_hi, _, _ = self.forces(p, th * np.exp(h), slip)
+        w_lo = self.load(p, th, slip)
+        w_hi = self.load(p, th * np.exp(h), slip)
         return np.clip((np.log(np.maximum(w_hi, 1e-300)) - np.log(np.maximum(w_lo, 1e-300))) / h,
                        0.3, 10.0)
 
@@ -255,8 +264,8 @@ class WongReeceModel:
         clipped = np.zeros(u.shape, dtype=bool)
         for step in range(NEWTON_STEPS):
             th = th_m if step == 0 else np.exp(u)
-            w_u, _, _ = self.forces(p, th, i, shear_scale=shear_scale, shear_radius=shear_radius,
-                                    cache=step == 0)
+            w_u = self.load(p, th, i, shear_scale=shear_scale, shear_radius=shear_radius,
+                            cache=step == 0)
             du = (np.log(np.maximum(w_u, 1e-300)) - ln_w) / sl
             clipped |= np.abs(du) >= NEWTON_CLIP
             u = u - np.clip(du, -NEWTON_CLIP, NEWTON_CLIP)

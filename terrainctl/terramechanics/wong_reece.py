@@ -134,10 +134,13 @@ class ContactSums:
 
 def contact_sums(theta1: Any, slip: Any, wheel: Wheel, c1: Any, c2: Any, n: Any, k: Any,
                  theta2: Any = 0.0, *, shear_radius: Any = None,
-                 nodes: int = DEFAULT_NODES) -> ContactSums:
+                 nodes: int = DEFAULT_NODES, load_only: bool = False) -> ContactSums:
     """The quadrature part of the Wong–Reece integrals (everything but modulus, c, phi and the
     shear scale) at entry angle ``theta1`` [rad], slip, theta_m = (c1 + c2 i) theta1, exponent
-    ``n`` and shear modulus ``k`` [m]. Arguments broadcast against each other."""
+    ``n`` and shear modulus ``k`` [m]. Arguments broadcast against each other.
+
+    ``load_only``: only the sums of the vertical force W, the others None (forces_from_sums
+    then gives W alone): what the steps of the load balance need, at 10 % less work."""
     arrays = [theta1, slip, c1, c2, theta2, n, k]
     if shear_radius is not None:
         arrays.append(shear_radius)
@@ -152,7 +155,7 @@ def contact_sums(theta1: Any, slip: Any, wheel: Wheel, c1: Any, c2: Any, n: Any,
     th1, i, th2 = flat(theta1), flat(slip), flat(theta2)
     rs = flat(r if shear_radius is None else shear_radius)
     nn, kk, cc1, cc2 = flat(n), flat(k), flat(c1), flat(c2)
-    out = np.empty((8, size))
+    out = np.empty((3 if load_only else 8, size))
     x, w = _gauss(nodes)
     # Blocks of CHUNK samples keep the (samples x nodes) arrays in cache, and they live in one
     # workspace for the whole call (written in place): with fresh temporaries per block, 512
@@ -162,7 +165,11 @@ def contact_sums(theta1: Any, slip: Any, wheel: Wheel, c1: Any, c2: Any, n: Any,
     for lo in range(0, size, CHUNK):
         sl = slice(lo, min(lo + CHUNK, size))
         out[:, sl] = _sums_flat(th1[sl], i[sl], th2[sl], rs[sl], nn[sl], kk[sl], cc1[sl],
-                                cc2[sl], r, x, w, work)
+                                cc2[sl], r, x, w, work, load_only)
+    if load_only:
+        s_cos, e_sin, es_sin = out
+        return ContactSums(s_cos, None, e_sin, es_sin, None, None, None, None,  # type: ignore[arg-type]
+                           rs=rs, n=nn, radius=r, width=b, shape=tuple(shape))
     return ContactSums(*out, rs=rs, n=nn, radius=r, width=b, shape=tuple(shape))
 
 
@@ -172,7 +179,7 @@ def forces_from_sums(sums: ContactSums, k_c: Any, k_phi: Any, c: Any, phi: Any,
     the sums' shape):
     W = r b M s_cos + r_s b f (c e_sin + M tan phi es_sin), DP = r_s b f (c e_cos +
     M tan phi es_cos) - r b M s_sin, T = r_s^2 b f (c e + M tan phi es), M = (k_c/b + k_phi)
-    r^n the modulus, f the shear scale."""
+    r^n the modulus, f the shear scale. T and DP are None for load-only sums."""
     shape, size = sums.shape, int(np.prod(sums.shape))
 
     def flat(a: Any) -> np.ndarray:
@@ -183,6 +190,8 @@ def forces_from_sums(sums: ContactSums, k_c: Any, k_phi: Any, c: Any, phi: Any,
     coh, mt = flat(c), M * np.tan(flat(phi))
     frs = flat(shear_scale) * rs * b
     W = r * b * M * sums.s_cos + frs * (coh * sums.e_sin + mt * sums.es_sin)
+    if sums.s_sin is None:          # contact_sums(load_only=True)
+        return W.reshape(shape), None, None  # type: ignore[return-value]
     DP = frs * (coh * sums.e_cos + mt * sums.es_cos) - r * b * M * sums.s_sin
     T = frs * rs * (coh * sums.e + mt * sums.es)
     return W.reshape(shape), T.reshape(shape), DP.reshape(shape)
@@ -193,9 +202,11 @@ _WORK_ARRAYS = 6
 
 def _sums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray, n: np.ndarray,
                kk: np.ndarray, c1: np.ndarray, c2: np.ndarray, r: float,
-               x: np.ndarray, w: np.ndarray, work: np.ndarray | None = None) -> np.ndarray:
+               x: np.ndarray, w: np.ndarray, work: np.ndarray | None = None,
+               load_only: bool = False) -> np.ndarray:
     """The eight contact sums of one block of samples; ``x``, ``w`` the quadrature on [0, 1]
     (symmetric: x[m-1-j] = 1 - x[j]), ``work`` room for _WORK_ARRAYS (block x 2m) arrays.
+    ``load_only``: only the three the vertical force needs (s_cos, e_sin, es_sin).
 
     Rear nodes [theta2, theta_m] and front nodes [theta_m, theta1] share one (block, 2m) grid.
     The rear stress is the front's law at the mapped angle theta1 - x (theta1 - theta_m), which
@@ -232,8 +243,12 @@ def _sums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray, 
     wt *= E                                           # wt: w E
     np.multiply(S, E, out=th)                         # th: w s E
     dot = lambda a, c: np.einsum("ij,ij->i", a, c)  # noqa: E731
+    if load_only:
+        return np.stack([dot(S, cos_t), dot(wt, sin_t), dot(th, sin_t)])
+    # row sums as a product with ones (BLAS): half the time of .sum(axis=1) on these blocks
+    ones = np.ones(2 * m)
     return np.stack([dot(S, cos_t), dot(S, sin_t), dot(wt, sin_t), dot(th, sin_t),
-                     dot(wt, cos_t), dot(th, cos_t), wt.sum(axis=1), th.sum(axis=1)])
+                     dot(wt, cos_t), dot(th, cos_t), wt @ ones, th @ ones])
 
 
 THETA1_MIN = 1e-5      # rad: below this the wheel is on rigid ground for every practical load
