@@ -108,7 +108,7 @@ def test_cached_evaluations_equal_fresh_ones_and_are_read_only():
         first.T[0] = 0.0
     b, d = model.balanced_jacobian(p, th, slip, W, slope)
     assert b is first
-    b2, d2 = WongReeceModel(WHEEL).balanced_jacobian(p, th, slip, W, slope)
+    _, d2 = WongReeceModel(WHEEL).balanced_jacobian(p, th, slip, W, slope)
     for o in d:
         for name in d[o]:
             np.testing.assert_array_equal(d[o][name], d2[o][name])
@@ -134,7 +134,10 @@ def test_a_changed_input_or_parameter_is_not_served_from_the_cache():
 
 def test_cache_keeps_within_its_budget_and_protects_what_is_asked_for_again():
     cache = EvaluationCache(budget_bytes=480 * 100 * 8, probation=3, protected=2)
-    arrays = lambda v: (np.full(100, float(v)),)  # noqa: E731
+
+    def arrays(v: int) -> tuple[np.ndarray]:
+        return (np.full(100, float(v)),)
+
     for v in range(5):
         cache.put(("k",), arrays(v), v)
     assert cache.get(("k",), arrays(4))[2] == 4          # newest kept, now protected
