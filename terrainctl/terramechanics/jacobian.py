@@ -80,6 +80,7 @@ def _dsums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray,
             "RdSn": moved[5], "RdC": -moved[4]}
     out = np.empty((4, 8, th1.size))
     dot = lambda u, v: np.einsum("ij,ij->i", u, v)  # noqa: E731
+    ones = np.ones(2 * m)           # row sums by BLAS: half the time of .sum(axis=1)
     sin1, cos1 = np.sin(th1)[:, None], np.cos(th1)[:, None]
     ri = r * (1.0 - i)[:, None]
     for q, (dth, dg, da, d1) in enumerate(geo):
@@ -93,16 +94,16 @@ def _dsums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray,
         out[q] = [dot(dP, C) + node["PdC"][:, q], dot(dP, Sn) + node["PdSn"][:, q],
                   dot(dQ, Sn) + node["QdSn"][:, q], dot(dR, Sn) + node["RdSn"][:, q],
                   dot(dQ, C) + node["QdC"][:, q], dot(dR, C) + node["RdC"][:, q],
-                  dQ.sum(axis=1), dR.sum(axis=1)]
+                  dQ @ ones, dR @ ones]
     # n: only s moves; k: only E moves
     dP = P * L
     dR = dP * E
     out[2] = [dot(dP, C), dot(dP, Sn), np.zeros(th1.size), dot(dR, Sn), np.zeros(th1.size),
-              dot(dR, C), np.zeros(th1.size), dR.sum(axis=1)]
+              dot(dR, C), np.zeros(th1.size), dR @ ones]
     dQ = g * (-Ex * jd / (kk * kk)[:, None])
     dR = S * dQ
     out[3] = [np.zeros(th1.size), np.zeros(th1.size), dot(dQ, Sn), dot(dR, Sn), dot(dQ, C),
-              dot(dR, C), dQ.sum(axis=1), dR.sum(axis=1)]
+              dot(dR, C), dQ @ ones, dR @ ones]
     return out
 
 
