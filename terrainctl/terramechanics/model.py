@@ -134,7 +134,7 @@ class EvaluationCache:
     @staticmethod
     def _same(a0: tuple[np.ndarray, ...], arrays: tuple[np.ndarray, ...]) -> bool:
         return len(a0) == len(arrays) and all(
-            a.shape == b.shape and np.array_equal(a, b) for a, b in zip(a0, arrays))
+            a.shape == b.shape and np.array_equal(a, b, equal_nan=True) for a, b in zip(a0, arrays))
 
     def get(self, key: tuple, arrays: tuple[np.ndarray, ...]) -> list[Any] | None:
         """The entry [key, arrays, value] (value may be updated in place), or None."""
