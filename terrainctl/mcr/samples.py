@@ -53,22 +53,50 @@ def _speed_channel(log: Log) -> Channel | None:
     return None
 
 
+def _window_integral(t: np.ndarray, v: np.ndarray, good: np.ndarray, x: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """(integral of the linear interpolant of v, length covered) from t[0] to x over the good
+    segments (both ends finite, no gap). Exact for the piecewise-linear signal and continuous
+    in x, so a window edge that rounds onto either side of a sample changes nothing."""
+    dt = np.diff(t)
+    seg = np.where(good, 0.5 * (v[:-1] + v[1:]) * dt, 0.0)
+    ci = np.concatenate(([0.0], np.cumsum(seg)))
+    cl = np.concatenate(([0.0], np.cumsum(np.where(good, dt, 0.0))))
+    x = np.clip(x, t[0], t[-1])
+    k = np.clip(np.searchsorted(t, x, side="right") - 1, 0, t.size - 2)
+    u = x - t[k]
+    ok = good[k]
+    slope = np.where(ok, (v[k + 1] - v[k]) / np.where(dt[k] > 0, dt[k], 1.0), 0.0)
+    part = np.where(ok, u * (v[k] + 0.5 * slope * u), 0.0)
+    return ci[k] + part, cl[k] + np.where(ok, u, 0.0)
+
+
 def _rate_at(gyro: Channel, tc: np.ndarray) -> np.ndarray:
     """Rate at the current stamps: interpolated, or, when the gyro is >= 3x faster than the
-    currents, its mean over each current period centred on the stamp (the current sample
-    stands for that period; the mean also removes gyro vibration ripple)."""
+    currents, the time average of the gyro's linear interpolant over each current period
+    centred on the stamp (the current sample stands for that period; the mean also removes
+    gyro vibration ripple). The average comes from the exact running integral at the window
+    edges: counting the samples inside an inclusive window took one more on one side whenever
+    the stamps fell on the gyro grid (floating-point rounding), a half-period time offset.
+    Gyro gaps and non-finite samples are left out of the window, not bridged."""
     om = resample(gyro, tc)
     if tc.size < 2 or gyro.t.size < 2:
         return om
     dtc = float(np.median(np.diff(tc)))
     if not np.isfinite(gyro.rate_hz) or gyro.rate_hz * dtc < 3.0:
         return om
-    c = np.concatenate(([0.0], np.cumsum(gyro.v)))
-    lo = np.searchsorted(gyro.t, tc - 0.5 * dtc, side="left")
-    hi = np.searchsorted(gyro.t, tc + 0.5 * dtc, side="right")
-    n = hi - lo
-    mean = np.where(n > 0, (c[hi] - c[lo]) / np.maximum(n, 1), np.nan)
-    return np.where(np.isfinite(om), mean, np.nan)
+    t, v = gyro.t, gyro.v.astype(np.float64)
+    dt = np.diff(t)
+    good = np.isfinite(v[:-1]) & np.isfinite(v[1:]) & (dt > 0) & (dt <= gyro.gap_threshold())
+    vz = np.where(np.isfinite(v), v, 0.0)
+    i_lo, l_lo = _window_integral(t, vz, good, tc - 0.5 * dtc)
+    i_hi, l_hi = _window_integral(t, vz, good, tc + 0.5 * dtc)
+    cover = l_hi - l_lo
+    mean = np.where(cover > 0, (i_hi - i_lo) / np.where(cover > 0, cover, 1.0), np.nan)
+    # no rate outside the gyro's span or inside its gaps (as resample); a single non-finite
+    # gyro sample at the stamp is no reason to drop a window its neighbours cover
+    span = resample(Channel(gyro.name, gyro.unit, t, np.zeros(t.size), ""), tc)
+    return np.where(np.isfinite(span), mean, np.nan)
 
 
 def _side_currents(log: Log, side: str, notes: list[str]) -> dict[str, Channel]:
