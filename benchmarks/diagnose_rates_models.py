@@ -3,6 +3,8 @@ INDEPENDENT simulators (tests/diagnose/independent_mcr.py: skid-steer friction m
 tests/diagnose/independent_drawbar.py: triangular-stress wheel), drawn from their families.
 Each replicate draws one case and diagnoses it once with nothing hidden and once per built-in
 effect planted at 10 % of the primary output (current / the DP the form does not predict).
+``--amplitude-kw X`` (mcr) sets the manoeuvre's rate amplitude to X K_w, the design question for
+viscous (benchmarks/diagnose_power_mcr.py); its rows are labelled ``mcr@XK_w``.
 ``--model drawbar-wr`` runs nulls only on the full Wong–Reece wheel (independent_wheel.py),
 where the drawbar form's own approximation error is all there is to find.
 
@@ -54,12 +56,16 @@ def summary(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
-def _cases(model: str, k: int, seed: int):
+def _cases(model: str, k: int, seed: int, amplitude_kw: float | None = None):
     """(effect, log list, truth) of replicate k: the null first, then each planted effect."""
     rng = np.random.default_rng([seed, k])
     if model == "mcr":
+        from dataclasses import replace
+
         from tests.diagnose.independent_mcr import EFFECTS, draw_case, simulate_case
         case, s = draw_case(rng), int(rng.integers(2**31))
+        if amplitude_kw is not None:
+            case = replace(case, amplitude=amplitude_kw * case.k_w)
         for eff in (None, *EFFECTS):
             logs, truth = simulate_case(case, seed=s, effect=eff, effect_size=EFFECT_SIZE if eff else 0.0)
             yield eff, logs, {"value": truth["value"], "i_max": truth["i_max"], "k": truth["k"],
@@ -84,6 +90,7 @@ def main() -> None:
     ap.add_argument("--replicates", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--summary", type=Path)
+    ap.add_argument("--amplitude-kw", type=float, default=None, help="mcr: rate amplitude in K_w")
     a = ap.parse_args()
     if a.summary:
         print(summary([json.loads(x) for x in a.summary.read_text().splitlines() if x]))
@@ -93,15 +100,16 @@ def main() -> None:
     if a.out.exists():
         done = {(r["model"], r["replicate"]) for r in map(json.loads, a.out.read_text().splitlines()) if r}
     diag_model = "mcr" if a.model == "mcr" else "drawbar"
+    label = a.model + (f"@{a.amplitude_kw:g}K_w" if a.model == "mcr" and a.amplitude_kw else "")
     with a.out.open("a") as fh:
         for k in range(a.replicates):
-            if (a.model, k) in done:
+            if (label, k) in done:
                 continue
             rows = []
-            for eff, logs, info in _cases(a.model, k, a.seed):
+            for eff, logs, info in _cases(a.model, k, a.seed, a.amplitude_kw):
                 t0 = time.process_time()
                 res = diagnose(logs, diag_model, max_steps=1)
-                rows.append({"model": a.model, "replicate": k, "effect": eff, "verdict": res.verdict,
+                rows.append({"model": label, "replicate": k, "effect": eff, "verdict": res.verdict,
                              "named": res.effect, "seconds": time.process_time() - t0,
                              "baseline": res.baseline["params"], **info})
             fh.write("".join(json.dumps(r) + "\n" for r in rows))   # a replicate is written whole

@@ -180,17 +180,21 @@ def side_currents(case: McrCase, w: np.ndarray, v: np.ndarray, theta: np.ndarray
     return np.where(left_turn, inner, outer), np.where(left_turn, outer, inner)
 
 
-def _runs(case: McrCase, seed: int) -> list[dict]:
+def _runs(case: McrCase, seed: int, on_grid: bool = False) -> list[dict]:
     """The noise-free trajectories of every run (one speed each) on the current stamps."""
     out = []
     for k, (speed, start) in enumerate(zip(case.speeds, case.temp_starts)):
         rng = np.random.default_rng([seed, k])
         t, w_cmd = _command(case, rng)
         w = _track(case, w_cmd)
-        # the wheel topic runs on its own clock: a phase against the IMU's and 0.5 ms jitter
-        # (stamps on the gyro grid exactly make rounding pick one-sided averaging windows)
-        tw = rng.uniform(0.0, 1.0 / case.wheel_hz) + np.arange(0.0, t[-1] - 0.1, 1.0 / case.wheel_hz)
-        tw = tw + rng.normal(0.0, 5e-4, tw.size)
+        # the wheel topic runs on its own clock: a phase against the IMU's and 0.5 ms jitter;
+        # on_grid: stamps k / wheel_hz on the IMU's grid, as a simulator sharing one clock writes
+        phase, jitter = rng.uniform(0.0, 1.0 / case.wheel_hz), rng.normal(0.0, 5e-4, t.size)
+        if on_grid:
+            tw = np.arange(int((t[-1] - 0.1) * case.wheel_hz)) / case.wheel_hz
+        else:
+            tw = phase + np.arange(0.0, t[-1] - 0.1, 1.0 / case.wheel_hz)
+            tw = tw + jitter[:tw.size]
         w_at = np.interp(tw, t, w)
         v = np.full(tw.size, speed)
         il, ir = side_currents(case, w_at, v, np.full(tw.size, start))
@@ -226,9 +230,10 @@ def effect_value(case: McrCase, runs: list[dict], effect: str, size: float) -> f
 
 
 def simulate_case(case: McrCase, seed: int, effect: str | None = None,
-                  effect_size: float = 0.0) -> tuple[list[Log], dict]:
-    """One log per speed of ``case``; ``effect`` hidden at ``effect_size`` of the RMS current."""
-    runs = _runs(case, seed)
+                  effect_size: float = 0.0, on_grid: bool = False) -> tuple[list[Log], dict]:
+    """One log per speed of ``case``; ``effect`` hidden at ``effect_size`` of the RMS current;
+    ``on_grid``: current stamps on the gyro's grid instead of the wheel topic's own clock."""
+    runs = _runs(case, seed, on_grid)
     value = effect_value(case, runs, effect, effect_size) if effect and effect_size > 0 else 0.0
     logs = []
     for k, r in enumerate(runs):

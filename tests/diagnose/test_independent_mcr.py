@@ -5,6 +5,8 @@ benchmarks/diagnose_rates_models.py, figures in docs/diagnose.md."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -49,6 +51,28 @@ def test_diagnose_baseline_recovers_the_planted_curve_on_nulls(seed):
     assert abs(p["i_max"] - truth["i_max"]) < 0.03 * truth["i_max"]
     assert abs(p["k"] - truth["k"]) < 0.06 * truth["k"]
     assert abs(p["i0"] - truth["i0"]) < 0.03 * truth["i_max"]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_current_stamps_on_the_gyro_grid_are_no_false_alarm(seed):
+    # currents at 25 Hz on the 100 Hz IMU grid (one clock, as the project's simulator writes):
+    # every averaging window edge falls on a gyro stamp. Counting samples in an inclusive window
+    # then took one more on one side by rounding, a half-period offset that a steep knee
+    # (K_w 0.2 rad/s) at 1 Hz VFR turned into "unexplained structure" (black box r2_cv
+    # 0.56-0.74 on four such nulls) and i_max off by up to 2 %; the running-integral window
+    # gives no-missing-effect and the curve to within 0.3 %
+    case = draw_case(np.random.default_rng([40, seed]))
+    case = replace(case, manoeuvre="vfr", k_w=0.2, amplitude=1.2, wheel_hz=25.0, rho=0.0)
+    case = replace(case, current_sd=0.002 * case.i_max)
+    logs, truth = simulate_case(case, seed=seed, on_grid=True)
+    assert logs[0].channels["motor_current_l"].t[1] == 1.0 / 25.0
+    res = diagnose(logs, "mcr", max_steps=1)
+    assert res.verdict == "no-missing-effect", res.message
+    p = res.baseline["params"]
+    # noise 0.2 % of I_max over ~1000 samples: statistical error ~0.1 %; 1 % bounds the
+    # remaining window-averaging bias (the current is not linear in w over a 40 ms window)
+    assert abs(p["i_max"] - truth["i_max"]) < 0.01 * truth["i_max"]
+    assert abs(p["k"] - truth["k"]) < 0.01 * truth["k"]
 
 
 def _recovered(seed: int, effect: str):
