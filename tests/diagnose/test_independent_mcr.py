@@ -14,6 +14,7 @@ from terrainctl.diagnose import diagnose
 from terrainctl.mcr.models import mcr_exponential
 
 from .independent_mcr import (
+    G0,
     draw_case,
     high_rolling_resistance,
     side_currents,
@@ -99,10 +100,27 @@ def test_temperature_torque_named_with_the_physical_sign():
     assert abs(cand.params["alpha"] - truth["value"]) < 0.25 * abs(truth["value"])
 
 
+def test_viscous_named_and_sized_when_the_rates_reach_six_k_w():
+    # at the family's amplitudes (increasing-rate |w| mostly below 2.5 K_w) a viscous term that
+    # moves the current by 10 % is absorbed by I_max and K_w (non-absorbable share ~1e-4 of its
+    # square norm, benchmarks/diagnose_power_mcr.py); rates to 6 K_w identify it
+    case = draw_case(np.random.default_rng([7, 0]))
+    case = replace(case, amplitude=6.0 * case.k_w)
+    logs, truth = simulate_case(case, seed=0, effect="viscous", effect_size=0.10)
+    res = diagnose(logs, "mcr", max_steps=1)
+    assert res.verdict == "missing-effect" and res.effect == "viscous", res.message
+    # lateral shear c_v a|w| N per wheel adds 4 a^2 c_v N r / (B K_t N_g) |w| to the mean current
+    b = 4 * case.a ** 2 * truth["value"] * case.mass * G0 / 4 * case.radius / (case.track * case.kt_ng)
+    # measured within 1.5 % on three draws; 10 % leaves room for the noise (1-4 % of I_max)
+    assert abs(res.candidates[0].params["b"] - b) < 0.10 * b
+
+
 def test_high_rolling_resistance_is_structure_outside_the_mcr_curve():
     # the inner side pulls up to 1 - exp(-w_k/K_w) = 0.2: the mean current is flat below w_k,
     # a shape the exponential cannot take. The misfit is seen (never "no missing effect");
-    # the registry's nearest term, viscous b|w|, is what it gets named as (a proxy)
+    # the registry's nearest term, viscous b|w|, is what it gets named as (a proxy). The
+    # BorealTC Husky runs show no such flat start (benchmarks/mcr_flat_start.py), so the MCR
+    # model has none: the family keeps the kink below 0.03 K_w
     case = high_rolling_resistance(draw_case(np.random.default_rng([6, 0])))
     logs, _ = simulate_case(case, seed=0)
     res = diagnose(logs, "mcr", max_steps=1)
