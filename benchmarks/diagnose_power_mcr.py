@@ -105,7 +105,8 @@ def summary(rows: list[dict]) -> str:
             key = next((g for g in ("score test", "held-out gain", "folds", "delta BIC") if g in first),
                        first or r["verdict"])
             reasons[key] = reasons.get(key, 0) + 1
-    out.append("not named viscous, first gate: " + ", ".join(f"{k} {v}" for k, v in sorted(reasons.items())))
+    out.append("not named viscous, first gate: "
+               + (", ".join(f"{k} {v}" for k, v in sorted(reasons.items())) or "none"))
     return "\n".join(out)
 
 
