@@ -6,7 +6,7 @@ named, bounded parameters. The physics is imported from terramechanics/ and mcr/
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from typing import Any, ClassVar, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -223,6 +223,19 @@ class SoilAdapter(ModelAdapter):
 _SI_UNITS = {"c": "Pa", "phi": "rad", "k": "m", "n": "-", "c1": "-", "c2": "-"}
 
 
+SINKAGE_SMOOTH_S = 1.0   # s, half width of the running mean of z, theta1 in drawbar terms
+
+
+def _with_smooth_sinkage(frame: pd.DataFrame) -> pd.DataFrame:
+    """z and theta1 as the drawbar terms use them: a +-1 s running mean within each run. A term
+    built on the logged sinkage carries its noise, and that noise is also in the form's
+    residual (through K2 W theta1/2): the term would fit the form's own input noise."""
+    from .views import time_smooth
+    t, codes = frame["t"].to_numpy(float), pd.factorize(frame["run"])[0]
+    return frame.assign(**{f"{c}_smooth": time_smooth(frame[c].to_numpy(float), t, codes,
+                                                      SINKAGE_SMOOTH_S) for c in ("z", "theta1")})
+
+
 DRAWBAR_CAVEAT = ("drawbar form: calibrated K1..K3 absorb much of what is missing (bulldozing "
                   "almost entirely), and its residual is mostly the form's own approximation of the "
                   "wheel mechanics, so accepted terms may be proxies for that; diagnose --model soil "
@@ -240,10 +253,13 @@ class DrawbarAdapter(ModelAdapter):
     description = "calibrated drawbar form DP/W = K1 T/(rW) - K2 theta1/2 + K3"
     outputs = ("DP",)
     primary = "DP"
-    not_features = ("DP", "T", "W", "motor_current", "normal_load", "wheel_torque", "drawbar_pull")
-    columns_doc = TESTBED_COLUMNS
+    not_features = ("DP", "T", "W", "z_smooth", "theta1_smooth", "motor_current", "normal_load",
+                    "wheel_torque", "drawbar_pull")
+    columns_doc: ClassVar[dict[str, str]] = {**TESTBED_COLUMNS, "z_smooth": "z, +-1 s running mean within the run (m)",
+                   "theta1_smooth": "theta1, +-1 s running mean within the run (rad)"}
     params = (Param("K1", 1.0, 0.0, 5.0, "-", 1.0), Param("K2", 1.0, -5.0, 5.0, "-", 1.0),
               Param("K3", 0.0, -2.0, 2.0, "-", 0.1))
+    errors_in_variables = True
 
     def __init__(self, soil: Any = None, wheel_radius: float | None = None,
                  wheel_width: float | None = None, **sample_kw: Any) -> None:
@@ -258,16 +274,29 @@ class DrawbarAdapter(ModelAdapter):
             raise NotEnoughDataError("drawbar model diagnosis needs a logged drawbar_pull channel")
         ref = _reference_soil(self.soil_option)
         notes.append(DRAWBAR_CAVEAT)
-        problem = Problem(params=self.params, context={"wheel": wheel, "reference_soil": ref},
-                          outputs=self.outputs, primary=self.primary)
+        frame = _with_smooth_sinkage(frame)
+        context: dict[str, Any] = {"wheel": wheel, "reference_soil": ref}
+        if self.errors_in_variables:
+            from . import drawbar_eiv
+            sd = drawbar_eiv.noise_sds(frame, pd.factorize(frame["run"])[0])
+            context.update(noise_sd=sd, k_ref=drawbar_eiv.reference_constants(frame, wheel.radius))
+            notes.append("drawbar form fitted by orthogonal distance (inputs noisy): noise sd from "
+                         f"second differences DP {sd['DP']:.3g} N, T {sd['T']:.3g} N*m, "
+                         f"z {1e3 * sd['z']:.3g} mm, W {sd['W']:.3g} N")
+        problem = Problem(params=self.params, context=context, outputs=self.outputs,
+                          primary=self.primary)
         return make_dataset(frame, self.outputs, self.primary, notes=notes, problem=problem)
 
     def predict(self, theta: dict[str, float], data: pd.DataFrame) -> dict[str, np.ndarray]:
-        r = self.context["wheel"].radius
-        W = data["W"].to_numpy(float)
-        ratio = theta["K1"] * data["T"].to_numpy(float) / (r * W) \
-            - theta["K2"] * data["theta1"].to_numpy(float) / 2.0 + theta["K3"]
-        return {"DP": W * ratio}
+        from . import drawbar_eiv
+        ctx = self.context
+        dp = drawbar_eiv.form(theta, data, ctx["wheel"].radius)
+        if "noise_sd" not in ctx:
+            return {"DP": dp}
+        # The residual the engine sees is the form's times sqrt(V(K_ref)/V(K)) (drawbar_eiv):
+        # least squares on it is the orthogonal-distance fit; at K_ref this is the form itself.
+        y = data["DP"].to_numpy(float)
+        return {"DP": y - drawbar_eiv.scale(theta, data, ctx) * (y - dp)}
 
 
 MCR_COLUMNS = {

@@ -81,9 +81,21 @@ def _soil_dynamics(p: dict, data: pd.DataFrame, base: Base):
 def _drawbar_bulldozing(p: dict, data: pd.DataFrame, base: Base):
     from ..terramechanics.effects import bulldozing_resistance_simple
     ref = base.context["reference_soil"]
-    rb = bulldozing_resistance_simple(_col(data, "z"), ref.c, ref.phi, ref.gamma,
+    rb = bulldozing_resistance_simple(_col(data, "z_smooth"), ref.c, ref.phi, ref.gamma,
                                       base.context["wheel"].width)
     return -p["scale"] * rb
+
+
+def _drawbar_term(fn):
+    """A drawbar term in the residual scale of the orthogonal-distance fit (drawbar_eiv): the
+    engine's residual is sqrt(V(K_ref)/V(K)) (DP - DP_form - term), the scale on both."""
+    def term(p: dict, data: pd.DataFrame, base: Base):
+        out = fn(p, data, base)
+        if "noise_sd" in base.context:
+            from .drawbar_eiv import scale
+            out = out * scale(base.params, data, base.context)
+        return out
+    return term
 
 
 def soil_effects() -> list[Effect]:
@@ -125,41 +137,52 @@ def soil_effects() -> list[Effect]:
     ]
 
 
+def _db_slip_sinkage(p: dict, d: pd.DataFrame, b: Base):
+    return p["a"] * _col(d, "W") * _col(d, "slip") * _col(d, "theta1_smooth")
+
+
+def _db_grouser(p: dict, d: pd.DataFrame, b: Base):
+    return p["a"] * _col(d, "W") * np.exp(-_col(d, "slip") / 0.1)
+
+
+def _db_rate_shear(p: dict, d: pd.DataFrame, b: Base):
+    return p["a"] * _col(d, "W") * np.log(np.maximum(_col(d, "slip_velocity"), 1e-6) / V_REF_SHEAR)
+
+
+def _db_temperature(p: dict, d: pd.DataFrame, b: Base):
+    return p["a"] * (_col(d, "motor_temperature") - THETA0) * _col(d, "T") / b.context["wheel"].radius
+
+
+def _db_dynamics(p: dict, d: pd.DataFrame, b: Base):
+    return -p["inertia"] * _col(d, "domega_dt") / b.context["wheel"].radius - p["mass"] * _col(d, "dV_dt")
+
+
 def drawbar_effects() -> list[Effect]:
     m = ("drawbar",)
     return [
         Effect("bulldozing", m,
                "soil pushed ahead of the wheel (Bekker, reference soil's c, phi)",
                "DP = DP_form - s b (0.667 z c K_c + 0.5 z^2 gamma K_gamma)",
-               {"scale": (0.0, 0.0, 5.0, "-")}, _drawbar_bulldozing, "add", ("z",),
+               {"scale": (0.0, 0.0, 5.0, "-")}, _drawbar_term(_drawbar_bulldozing), "add", ("z_smooth",),
                scales={"scale": 0.1}),
         Effect("slip-sinkage", m, "sinkage grows with slip: DP error ~ W i theta1",
-               "DP = DP_form + a W i theta1",
-               {"a": (0.0, -5.0, 5.0, "-")},
-               lambda p, d, b: p["a"] * _col(d, "W") * _col(d, "slip") * _col(d, "theta1"),
-               "add", ("W", "slip", "theta1"), scales={"a": 0.1}),
+               "DP = DP_form + a W i theta1", {"a": (0.0, -5.0, 5.0, "-")},
+               _drawbar_term(_db_slip_sinkage), "add", ("W", "slip", "theta1_smooth"), scales={"a": 0.1}),
         Effect("grouser", m, "grouser thrust at low slip: DP gain decaying with slip",
-               "DP = DP_form + a W exp(-i/0.1)",
-               {"a": (0.0, -2.0, 2.0, "-")},
-               lambda p, d, b: p["a"] * _col(d, "W") * np.exp(-_col(d, "slip") / 0.1),
-               "add", ("W", "slip"), scales={"a": 0.05}),
+               "DP = DP_form + a W exp(-i/0.1)", {"a": (0.0, -2.0, 2.0, "-")},
+               _drawbar_term(_db_grouser), "add", ("W", "slip"), scales={"a": 0.05}),
         Effect("rate-shear", m, "shear strength rising with slip velocity",
-               "DP = DP_form + a W ln(v_s/0.01 m/s)",
-               {"a": (0.0, -1.0, 1.0, "-")},
-               lambda p, d, b: p["a"] * _col(d, "W") * np.log(np.maximum(_col(d, "slip_velocity"), 1e-6) / V_REF_SHEAR),
-               "add", ("W", "slip_velocity"), scales={"a": 0.02}),
+               "DP = DP_form + a W ln(v_s/0.01 m/s)", {"a": (0.0, -1.0, 1.0, "-")},
+               _drawbar_term(_db_rate_shear), "add", ("W", "slip_velocity"), scales={"a": 0.02}),
         Effect("temperature-torque", m, "torque from current drifts with motor temperature",
-               "DP = DP_form + a (Theta - 25 degC) T/r",
-               {"a": (0.0, -0.05, 0.05, "1/K")},
-               lambda p, d, b: p["a"] * (_col(d, "motor_temperature") - THETA0) * _col(d, "T")
-               / b.context["wheel"].radius,
-               "add", ("motor_temperature", "T"), scales={"a": 0.001}),
+               "DP = DP_form + a (Theta - 25 degC) T/r", {"a": (0.0, -0.05, 0.05, "1/K")},
+               _drawbar_term(_db_temperature), "add", ("motor_temperature", "T"),
+               scales={"a": 0.001}),
         Effect("dynamics", m, "wheel and carriage inertia",
                "DP = DP_form - (J/r) dw/dt - m dV/dt",
                {"inertia": (0.0, 0.0, 2.0, "kg*m^2"), "mass": (0.0, 0.0, 500.0, "kg")},
-               lambda p, d, b: -p["inertia"] * _col(d, "domega_dt") / b.context["wheel"].radius
-               - p["mass"] * _col(d, "dV_dt"),
-               "add", ("domega_dt", "dV_dt"), scales={"inertia": 0.02, "mass": 5.0}),
+               _drawbar_term(_db_dynamics), "add", ("domega_dt", "dV_dt"),
+               scales={"inertia": 0.02, "mass": 5.0}),
     ]
 
 

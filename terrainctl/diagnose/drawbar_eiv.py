@@ -1,0 +1,93 @@
+"""Errors in variables for the drawbar form: its inputs (torque T, entry angle theta1 from the
+sinkage, load W) are measured with noise, so the form is fitted by orthogonal distance
+(Deming) regression with the sensors' noise variances estimated from the log.
+
+Why: fitted by ordinary least squares, DP/W = K1 T/(rW) - K2 theta1/2 + K3 lets any smooth
+function of W, slip and sinkage stand in for part of the noisy T (K1 falls, the term takes its
+place): that function predicts DP better than the noisy torque does, and the registry's drawbar
+terms are such functions. Measured on the independent triangular-stress wheel: 115 false alarms
+in 198 nulls, 1 in 12 with the torque noise switched off (issue 11).
+
+The orthogonal-distance objective with per-sample latent inputs profiles out to
+sum (DP - DP_form(K))^2 / V(K), V(K) = s_DP^2 + (K1 s_T/r)^2 + (K2 W s_theta/2)^2
++ ((K3 - K2 theta1/2) s_W)^2, the variance the residual has under the form when every input
+carries its noise. The engine minimises squared residuals, so the residual it sees is the form's
+residual times sqrt(V(K_ref)/V(K)), K_ref the ordinary least-squares constants: 1 at the
+reference, so fit figures stay in newtons, while a K1 that gives up torque to a stand-in term
+pays for the noise variance it no longer carries. Under the null the score of a term then has
+mean zero whatever its correlation with T.
+
+Noise variances come from second differences within runs (MAD-based, robust to the jumps of
+stepped slip programmes): for white noise var = 6 s^2. For AR(1) noise with coefficient rho the
+factor is 2 (1 - rho)(3 - rho) for every channel alike, and only the ratios of the variances
+enter the scale, so equally coloured sensors need no correction.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+MAD_TO_SD = 1.4826
+
+
+def _second_differences(v: np.ndarray, codes: np.ndarray) -> np.ndarray:
+    parts = [np.diff(v[codes == c], 2) for c in np.unique(codes) if np.sum(codes == c) > 3]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def _mad_sd(d: np.ndarray) -> float:
+    return float(MAD_TO_SD * np.median(np.abs(d - np.median(d)))) if d.size else 0.0
+
+
+def noise_sds(frame: pd.DataFrame, codes: np.ndarray) -> dict[str, float]:
+    """Noise sd of DP, T, z and W from second differences within runs (MAD, / sqrt 6).
+
+    The wheel's true response to the jitter of the load is not sensor noise: the part of the
+    second differences of DP, T and z that follows those of W (a least-squares slope) is
+    removed before the MAD; W's own figure keeps its jitter."""
+    dW = _second_differences(frame["W"].to_numpy(float), codes)
+    out = {"W": _mad_sd(dW) / np.sqrt(6.0)}
+    for c in ("DP", "T", "z"):
+        d = _second_differences(frame[c].to_numpy(float), codes)
+        slope = float(d @ dW / (dW @ dW)) if dW @ dW > 0 else 0.0
+        out[c] = _mad_sd(d - slope * dW) / np.sqrt(6.0)
+    return out
+
+
+def form(theta: Mapping[str, float], data: pd.DataFrame, radius: float) -> np.ndarray:
+    W = data["W"].to_numpy(float)
+    return theta["K1"] * data["T"].to_numpy(float) / radius \
+        - theta["K2"] * W * data["theta1"].to_numpy(float) / 2.0 + theta["K3"] * W
+
+
+def residual_variance(theta: Mapping[str, float], data: pd.DataFrame, context: Mapping[str, Any]
+                      ) -> np.ndarray:
+    """V(K) per sample: the form's residual variance when every input carries its noise."""
+    sd, r = context["noise_sd"], context["wheel"].radius
+    W, th1 = data["W"].to_numpy(float), data["theta1"].to_numpy(float)
+    # theta1 = arccos(1 - z/r): d theta1 / dz = 1/(r sin theta1), floored where the wheel
+    # hardly sinks (the floor is the angle of one noise sd of sinkage)
+    s_th = sd["z"] / (r * np.maximum(np.sin(th1), np.sqrt(2.0 * max(sd["z"], 1e-12) / r)))
+    return (sd["DP"] ** 2 + (theta["K1"] * sd["T"] / r) ** 2 + (theta["K2"] * W * s_th / 2.0) ** 2
+            + ((theta["K3"] - theta["K2"] * th1 / 2.0) * sd["W"]) ** 2)
+
+
+def scale(theta: Mapping[str, float], data: pd.DataFrame, context: Mapping[str, Any]) -> np.ndarray:
+    """sqrt(V(K_ref)/V(K)): the factor on the residual that makes least squares the
+    orthogonal-distance fit (1 at the reference constants and for noise-free inputs)."""
+    v = residual_variance(theta, data, context)
+    v0 = residual_variance(context["k_ref"], data, context)
+    return np.sqrt(np.where(v > 0, v0 / np.where(v > 0, v, 1.0), 1.0))
+
+
+def reference_constants(frame: pd.DataFrame, radius: float) -> dict[str, float]:
+    """Ordinary least-squares K1..K3 (the reference at which the residual scale is 1)."""
+    W = frame["W"].to_numpy(float)
+    X = np.column_stack([frame["T"].to_numpy(float) / radius,
+                         -W * frame["theta1"].to_numpy(float) / 2.0, W])
+    k, *_ = np.linalg.lstsq(X, frame["DP"].to_numpy(float), rcond=None)
+    return {"K1": float(k[0]), "K2": float(k[1]), "K3": float(k[2])}
