@@ -39,6 +39,11 @@ def _second_differences(v: np.ndarray, codes: np.ndarray) -> np.ndarray:
     return np.concatenate(parts) if parts else np.zeros(0)
 
 
+def _centres(v: np.ndarray, codes: np.ndarray) -> np.ndarray:
+    parts = [v[codes == c][1:-1] for c in np.unique(codes) if np.sum(codes == c) > 3]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
 def _mad_sd(d: np.ndarray) -> float:
     return float(MAD_TO_SD * np.median(np.abs(d - np.median(d)))) if d.size else 0.0
 
@@ -47,14 +52,19 @@ def noise_sds(frame: pd.DataFrame, codes: np.ndarray) -> dict[str, float]:
     """Noise sd of DP, T, z and W from second differences within runs (MAD, / sqrt 6).
 
     The wheel's true response to the jitter of the load is not sensor noise: the part of the
-    second differences of DP, T and z that follows those of W (a least-squares slope) is
-    removed before the MAD; W's own figure keeps its jitter."""
-    dW = _second_differences(frame["W"].to_numpy(float), codes)
+    second differences of DP, T and z that follows those of W, as dx = (a + b x/W) dW (a
+    response growing with the level, least squares), is removed before the MAD; W's own figure
+    keeps its jitter."""
+    W = frame["W"].to_numpy(float)
+    dW, Wc = _second_differences(W, codes), _centres(W, codes)
     out = {"W": _mad_sd(dW) / np.sqrt(6.0)}
     for c in ("DP", "T", "z"):
-        d = _second_differences(frame[c].to_numpy(float), codes)
-        slope = float(d @ dW / (dW @ dW)) if dW @ dW > 0 else 0.0
-        out[c] = _mad_sd(d - slope * dW) / np.sqrt(6.0)
+        x = frame[c].to_numpy(float)
+        d = _second_differences(x, codes)
+        X = np.column_stack([dW, dW * _centres(x, codes) / np.where(Wc != 0, Wc, 1.0)])
+        if d.size > 2 and np.linalg.matrix_rank(X) == 2:
+            d = d - X @ np.linalg.lstsq(X, d, rcond=None)[0]
+        out[c] = _mad_sd(d) / np.sqrt(6.0)
     return out
 
 

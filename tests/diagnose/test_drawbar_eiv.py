@@ -1,0 +1,101 @@
+"""The drawbar form's errors-in-variables fit (diagnose/drawbar_eiv.py): noise estimates from
+second differences, the residual scale, and the false alarm it removes on the independent
+triangular-stress wheel (independent_drawbar.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from terrainctl.diagnose import diagnose
+from terrainctl.diagnose import drawbar_eiv as eiv
+from terrainctl.diagnose.adapters import DrawbarAdapter
+
+from .independent_drawbar import draw_case, simulate_case
+
+
+def _frame(rng: np.random.Generator, sd: dict[str, float], n_runs: int = 6, n: int = 300) -> pd.DataFrame:
+    """Smooth slip sweeps with steps, the load jittering 1 % (a true response of DP, T and z,
+    not noise), and white sensor noise of the given sd on every channel."""
+    parts = []
+    for k in range(n_runs):
+        u = np.linspace(0, 1, n)
+        slip = 0.05 + 0.5 * np.floor(u * 6).clip(0, 5) / 5 if k % 2 else 0.05 + 0.5 * u
+        W = 40.0 * (k + 1) * (1 + 0.01 * rng.standard_normal(n))
+        T = 0.02 * W * (1 - np.exp(-slip / 0.1))
+        z = 1e-4 * W ** 0.8
+        DP = T / 0.1 - W * np.arccos(1 - z / 0.1) / 2
+        parts.append(pd.DataFrame({"run": f"r{k}", "W": W + sd["W"] * rng.standard_normal(n),
+                                   "T": T + sd["T"] * rng.standard_normal(n),
+                                   "z": z + sd["z"] * rng.standard_normal(n),
+                                   "DP": DP + sd["DP"] * rng.standard_normal(n)}))
+    return pd.concat(parts, ignore_index=True)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.5, 2.0), st.floats(0.5, 2.0))
+def test_noise_sd_from_second_differences(seed, f_t, f_z):
+    sd = {"W": 0.4, "T": 0.02 * f_t, "z": 1e-4 * f_z, "DP": 0.3}
+    frame = _frame(np.random.default_rng(seed), sd)
+    got = eiv.noise_sds(frame, pd.factorize(frame["run"])[0])
+    # MAD of ~1800 second differences: relative sd ~ 1.65/sqrt(1800) = 4 % (0.8 is 5 sigma
+    # below). Upwards the estimate is biased: the W slope that removes the wheel's response to
+    # the load's true jitter is fitted on the noisy W (attenuated by up to a half on the lightest
+    # load, where jitter and W noise are equal), and the response it leaves is counted as noise:
+    # up to +22 % measured at the smallest torque noise (0.01 N m, response rms ~0.05 N m)
+    for c in ("T", "z", "DP"):
+        assert 0.8 < got[c] / sd[c] < 1.35, (c, got[c], sd[c])
+    # W keeps its true jitter (1 % of 40-240 N, rms ~1.4 N) on top of the 0.4 N sensor noise
+    assert sd["W"] < got["W"] < 3.0
+
+
+def test_scale_is_one_at_the_reference_and_falls_as_k1_carries_more_noise():
+    frame = _frame(np.random.default_rng(3), {"W": 0.4, "T": 0.02, "z": 1e-4, "DP": 0.3})
+    frame["theta1"] = np.arccos(1 - frame["z"] / 0.1)
+
+    class Wheel:
+        radius = 0.1
+    ctx = {"wheel": Wheel, "noise_sd": eiv.noise_sds(frame, pd.factorize(frame["run"])[0]),
+           "k_ref": eiv.reference_constants(frame, 0.1)}
+    np.testing.assert_allclose(eiv.scale(ctx["k_ref"], frame, ctx), 1.0)
+    bigger = {**ctx["k_ref"], "K1": ctx["k_ref"]["K1"] * 1.5}
+    smaller = {**ctx["k_ref"], "K1": ctx["k_ref"]["K1"] * 0.5}
+    assert np.all(eiv.scale(bigger, frame, ctx) < 1) and np.all(eiv.scale(smaller, frame, ctx) > 1)
+    # no input noise: least squares unchanged
+    quiet = {**ctx, "noise_sd": {"DP": 0.3, "T": 0.0, "z": 0.0, "W": 0.0}}
+    np.testing.assert_allclose(eiv.scale(bigger, frame, quiet), 1.0)
+
+
+def test_orthogonal_distance_removes_the_torque_noise_false_alarm(monkeypatch):
+    # Replicate 0 of the benchmark family (seed 0): a null on which the least-squares form named
+    # slip-sinkage (W i theta1 standing in for part of the noisy torque; gain +4.9 %) and lost
+    # it when the torque noise was switched off (issue 11).
+    rng = np.random.default_rng([0, 0])
+    case = draw_case(rng)
+    log, _ = simulate_case(case, seed=int(rng.integers(2**31)))
+    res = diagnose([log], "drawbar", max_steps=1)
+    assert res.verdict == "no-missing-effect", res.message
+    assert any("orthogonal distance" in n for n in res.data["notes"])
+    k = res.baseline["params"]
+    assert abs(k["K1"] - 1) < 0.06 and abs(k["K2"] - 1) < 0.27 and abs(k["K3"]) < 0.05
+    monkeypatch.setattr(DrawbarAdapter, "errors_in_variables", False)
+    ols = diagnose([log], "drawbar", max_steps=1)
+    assert ols.verdict == "missing-effect" and ols.effect == "slip-sinkage", ols.message
+
+
+def test_planted_grouser_named_with_its_sign():
+    rng = np.random.default_rng([0, 1])
+    case = draw_case(rng)
+    log, truth = simulate_case(case, seed=int(rng.integers(2**31)), effect="grouser",
+                               effect_size=0.10)
+    res = diagnose([log], "drawbar", max_steps=1)
+    assert res.verdict == "missing-effect" and res.effect == "grouser", res.message
+    # the registry's decay slip is 0.1, the simulator's i_g 0.05-0.15: the amplitude comes back
+    # with the planted sign and within a factor of 2 (the two exponentials differ)
+    a = res.candidates[0].params["a"]
+    assert a > 0 and 0.5 < a / truth["value"] < 2.0, (a, truth["value"])
+    assert math.isfinite(res.baseline["heldout_rmse"])
