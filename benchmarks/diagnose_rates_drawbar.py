@@ -22,7 +22,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from diagnose_rates_models import _cases, summary  # noqa: E402
+from diagnose_rates_models import _cases, summary
 
 
 def main() -> None:
