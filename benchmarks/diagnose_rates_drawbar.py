@@ -9,6 +9,7 @@ of a replicate with all effects, so a run cut short still has both kinds of figu
 One JSON line per diagnosis, a replicate written whole and flushed; an interrupted run resumes.
 Run: nice -n 10 python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --replicates 200
 Summary: python benchmarks/diagnose_rates_models.py --summary OUT.jsonl
+Absorbed: python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --absorbed 12
 """
 
 from __future__ import annotations
@@ -25,13 +26,47 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from diagnose_rates_models import _cases, summary
 
 
+def absorbed(n_cases: int, seed: int) -> str:
+    """How much of each planted effect the calibrated form can see: least-squares K1..K3 on
+    the noise-free channels with and without the effect; the growth of the form's misfit in %
+    of the RMS DP (the effect is planted at 10 % of the DP the theory form (1, 1, 0) leaves)."""
+    import numpy as np
+
+    import tests.diagnose.independent_drawbar as idb
+
+    def misfit(case, ch):
+        th1 = np.arccos(1 - ch["sinkage"] / case.radius)
+        X = np.column_stack([ch["wheel_torque"] / case.radius, -ch["normal_load"] * th1 / 2,
+                             ch["normal_load"]])
+        k, *_ = np.linalg.lstsq(X, ch["drawbar_pull"], rcond=None)
+        return float(np.sqrt(np.mean((ch["drawbar_pull"] - X @ k) ** 2)))
+
+    grow: dict[str, list[float]] = {e: [] for e in idb.EFFECTS}
+    for k in range(n_cases):
+        rng = np.random.default_rng([seed, k])
+        case, s = idb.draw_case(rng), int(rng.integers(2**31))
+        prog = idb.programme(case, s)
+        null = idb._channels(case, prog, None, 0.0)
+        rms, base = float(np.sqrt(np.mean(null["drawbar_pull"] ** 2))), misfit(case, null)
+        for e in idb.EFFECTS:
+            ch = idb._channels(case, prog, e, idb.effect_value(case, prog, e, 0.10))
+            grow[e].append(100 * (misfit(case, ch) - base) / rms)
+    return "\n".join(f"{e:<19} calibrated form's misfit grows by {np.median(v):.2f} % of RMS DP "
+                     f"(median of {n_cases}; {min(v):.2f} to {max(v):.2f})" for e, v in grow.items())
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("out", type=Path)
     ap.add_argument("--replicates", type=int, default=200)
     ap.add_argument("--effects-every", type=int, default=4)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--absorbed", type=int, metavar="N",
+                    help="only print how much of each planted effect K1..K3 absorb, N cases")
     a = ap.parse_args()
+    if a.absorbed:
+        print(absorbed(a.absorbed, a.seed))
+        return
     from terrainctl.diagnose import diagnose
     done = set()
     if a.out.exists():
