@@ -60,9 +60,10 @@ def test_planted_dynamics_named():
 
 
 def test_diagnose_baseline_constants_near_theory_on_a_null():
-    # K1..K3 of the form on its parent wheel are (1.01, 1.01, 0) noise-free; with noisy T and
-    # theta1 as inputs over 28 benchmark nulls they stayed within 0.055, 0.26 and 0.048 of
-    # (1, 1, 0) (K2 carries the sinkage noise through theta1 = arccos(1 - z/r))
+    # K1..K3 of the form on its parent wheel are (1.01, 1.01, 0) noise-free; fitted by
+    # orthogonal distance with noisy T and theta1 as inputs, over the 200 benchmark nulls the
+    # 95th percentiles of |K - (1, 1, 0)| were 0.049, 0.088 and 0.020 (maxima 0.18, 0.25,
+    # 0.054: K2 carries the sinkage noise through theta1 = arccos(1 - z/r))
     case = draw_case(np.random.default_rng([0, 0]))
     log, _ = simulate_case(case, seed=3)
     p = diagnose([log], "drawbar", max_steps=1).baseline["params"]
