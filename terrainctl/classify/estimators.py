@@ -306,21 +306,52 @@ def _sqdist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return np.maximum((A * A).sum(1)[:, None] + (B * B).sum(1)[None, :] - 2 * A @ B.T, 0.0)
 
 
+def within_class_slopes(X: np.ndarray, V: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(n_cov, n_feat) pooled within-class least-squares slopes of every column of X on the
+    covariates V: each class keeps its own mean (so the terrain's level is not what is fitted,
+    as in an analysis of covariance) and all classes share the slope of the feature on V."""
+    Xc, Vc = X.copy(), V.copy()
+    for c in np.unique(y):
+        m = y == c
+        Xc[m] -= Xc[m].mean(axis=0)
+        Vc[m] -= Vc[m].mean(axis=0)
+    if not np.any(np.abs(Vc) > 1e-12):  # no covariate varies within any class: nothing to fit
+        return np.zeros((V.shape[1], X.shape[1]))
+    return np.linalg.lstsq(Vc, Xc, rcond=None)[0]
+
+
 class SVMClassifier(_Standardised):
+    """``covariates`` > 0: the last columns of X are covariates (the log track speed of speed
+    correction), not features: fit learns each feature's within-class slope on them
+    (within_class_slopes) and the SVM sees the features minus slope times covariate, in fit and
+    in prediction alike. ``class_weight="balanced"`` weights each terrain's errors by the
+    inverse of its segment count (training only; prediction is unchanged)."""
+
     method = "svm"
 
-    def __init__(self, C: float = 10.0, gamma: float | str = "scale") -> None:
+    def __init__(self, C: float = 10.0, gamma: float | str = "scale", class_weight: str | None = None,
+                 covariates: int = 0) -> None:
         self.C = C
         self.gamma = gamma
+        self.class_weight = class_weight
+        self.covariates = int(covariates)
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
-        return {"C": self.C, "gamma": self.gamma}
+        return {"C": self.C, "gamma": self.gamma, "class_weight": self.class_weight, "covariates": self.covariates}
+
+    def _corrected(self, X: np.ndarray) -> np.ndarray:
+        X = np.asarray(X, dtype=np.float64)
+        k = self.covariates
+        return X if k == 0 else X[:, :-k] - X[:, -k:] @ self.slopes_
 
     def fit(self, X: np.ndarray, y: Sequence[str]) -> "SVMClassifier":
         from sklearn.svm import SVC
         X, y, classes = _check_fit(X, y)
-        Z = self._fit_scaler(X)
-        svc = SVC(C=self.C, kernel="rbf", gamma=self.gamma, decision_function_shape="ovo")
+        k = self.covariates
+        self.slopes_ = within_class_slopes(X[:, :-k], X[:, -k:], y) if k else np.zeros((0, X.shape[1]))
+        Z = self._fit_scaler(self._corrected(X))
+        svc = SVC(C=self.C, kernel="rbf", gamma=self.gamma, decision_function_shape="ovo",
+                  class_weight=self.class_weight)
         svc.fit(Z, y.astype(str))
         self.classes_ = [str(c) for c in svc.classes_]
         self.sv_ = svc.support_vectors_.copy()
@@ -337,7 +368,7 @@ class SVMClassifier(_Standardised):
 
     def decision(self, X: np.ndarray) -> np.ndarray:
         """One-vs-one decision values in libsvm's pair order (0,1), (0,2), ..., (1,2), ..."""
-        Z = self._scale(X)
+        Z = self._scale(self._corrected(X))
         K = np.exp(-self.gamma_ * _sqdist(Z, self.sv_))
         starts = np.concatenate([[0], np.cumsum(self.n_support_)])
         k = len(self.classes_)
@@ -374,12 +405,18 @@ class SVMClassifier(_Standardised):
         return {"classes": self.classes_, "C": self.C, "gamma": self.gamma_, "mu": self.mu_.tolist(),
                 "sd": self.sd_.tolist(), "support_vectors": self.sv_.tolist(),
                 "dual_coef": self.dual_.tolist(), "intercept": self.intercept_.tolist(),
-                "n_support": self.n_support_.tolist()}
+                "n_support": self.n_support_.tolist(),
+                # written only when used, so model files without them are unchanged
+                **({"class_weight": self.class_weight} if self.class_weight else {}),
+                **({"covariate_slopes": self.slopes_.tolist()} if self.covariates else {})}
 
     @classmethod
     def from_params(cls, d: dict[str, Any]) -> "SVMClassifier":
         try:
-            m = cls(C=float(d["C"]), gamma=float(d["gamma"]))
+            slopes = _arr(d["covariate_slopes"], "covariate_slopes", 2) if "covariate_slopes" in d else None
+            m = cls(C=float(d["C"]), gamma=float(d["gamma"]), class_weight=d.get("class_weight"),
+                    covariates=0 if slopes is None else slopes.shape[0])
+            m.slopes_ = np.zeros((0, len(d["mu"]))) if slopes is None else slopes
             m.classes_ = [str(c) for c in d["classes"]]
             m.gamma_ = float(d["gamma"])
             m.mu_, m.sd_ = _arr(d["mu"], "mu", 1), _arr(d["sd"], "sd", 1)
@@ -392,7 +429,7 @@ class SVMClassifier(_Standardised):
         k = len(m.classes_)
         if m.n_support_.size != k or m.n_support_.sum() != m.sv_.shape[0] or \
                 m.dual_.shape != (k - 1, m.sv_.shape[0]) or m.intercept_.size != k * (k - 1) // 2 \
-                or m.sv_.shape[1] != m.mu_.size:
+                or m.sv_.shape[1] != m.mu_.size or m.slopes_.shape[1] != m.mu_.size:
             raise ModelFileError("SVM model: support vectors, coefficients and classes do not match")
         return m
 
@@ -400,17 +437,18 @@ class SVMClassifier(_Standardised):
 class LogisticClassifier(_Standardised):
     method = "logistic"
 
-    def __init__(self, C: float = 1.0) -> None:
+    def __init__(self, C: float = 1.0, class_weight: str | None = None) -> None:
         self.C = C
+        self.class_weight = class_weight
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
-        return {"C": self.C}
+        return {"C": self.C, "class_weight": self.class_weight}
 
     def fit(self, X: np.ndarray, y: Sequence[str]) -> "LogisticClassifier":
         from sklearn.linear_model import LogisticRegression
         X, y, classes = _check_fit(X, y)
         Z = self._fit_scaler(X)
-        lr = LogisticRegression(C=self.C, max_iter=2000)
+        lr = LogisticRegression(C=self.C, max_iter=2000, class_weight=self.class_weight)
         lr.fit(Z, y.astype(str))
         self.classes_ = [str(c) for c in lr.classes_]
         coef, icpt = lr.coef_, lr.intercept_

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import ChannelMissingError
 from ..log import Log
-from ..vibration.features import (PSDSpec, TICSpec, cut_segments, logpsd_from_psd, spatial_logpsd,
+from ..vibration.features import (MIN_TRACK_SPEED, PSDSpec, TICSpec, cut_segments, logpsd_from_psd, spatial_logpsd,
                                   tic_segments, virtual_input_features, welch_psd)
 from ..vibration.model import VehicleModel
 from .labels import segment_labels
@@ -62,8 +62,9 @@ def motion_from_wheels(wheels: np.ndarray) -> np.ndarray:
 
 def psd_matrix(data: np.ndarray, rate_hz: float, spec: PSDSpec) -> tuple[np.ndarray, tuple]:
     """Feature rows from raw segments (n_seg, n_ch, n_samp), channels in ``spec.columns()``
-    order: PSD channels, then stats channels, then (with motion features) the two wheel
-    speeds. Returns X and the cache (f, psd, extra) used to re-bin when tuning."""
+    order: PSD channels, then stats channels, then (with motion features, spatial frequency or
+    speed correction) the two wheel speeds. Columns: spectra, stats, motion features, then the
+    speed covariate (speed correction). Returns X and the cache (f, psd, extra) used to re-bin when tuning."""
     n_psd, n_stats = len(spec.channels), len(spec.stats_channels)
     f, p = welch_psd(data[:, :n_psd], rate_hz, spec.nperseg)
     extra = segment_stats(data[:, n_psd:n_psd + n_stats])
@@ -73,7 +74,16 @@ def psd_matrix(data: np.ndarray, rate_hz: float, spec: PSDSpec) -> tuple[np.ndar
     else:
         spectra = logpsd_from_psd(f, p, spec.band_hz, spec.spacing_hz)
     extra = np.hstack([extra, motion if spec.motion_features else np.zeros((data.shape[0], 0))])
+    if spec.speed_correction:
+        extra = np.hstack([extra, speed_covariate(motion[:, 2])[:, None]])
     return np.hstack([spectra, extra]), (f, p, extra)
+
+
+def speed_covariate(track: np.ndarray) -> np.ndarray:
+    """log10 of the track speed, held at MIN_TRACK_SPEED below it (a standing robot's
+    vibration does not keep falling with a speed that no longer drives it)."""
+    u = np.nan_to_num(np.asarray(track, dtype=np.float64), nan=MIN_TRACK_SPEED)
+    return np.log10(np.maximum(u, MIN_TRACK_SPEED))
 
 
 def psd_features(log: Log, spec: PSDSpec, label_from: str | None) -> SegmentFeatures:

@@ -53,9 +53,11 @@ class ClassifierMethod:
 
 class PSDMethod(ClassifierMethod):
     def feature_definition(self, opts: "TrainOptions") -> dict[str, Any]:
+        if opts.speed_correction and self.name not in ("svm", "ensemble"):
+            raise UsageError("speed correction is an svm and ensemble option")
         return PSDSpec(tuple(opts.channels), opts.segment_s, tuple(opts.band_hz), opts.spacing_hz,
                        stats_channels=tuple(opts.stats_channels), frequency=opts.frequency,
-                       motion_features=opts.motion_features).to_dict()
+                       motion_features=opts.motion_features, speed_correction=opts.speed_correction).to_dict()
 
     def extract(self, log, features, label_from, vehicle=None):
         return psd_features(log, PSDSpec.from_dict(features), label_from)
@@ -66,7 +68,8 @@ class PSDMethod(ClassifierMethod):
     def _psd_options(self, features: dict[str, Any]) -> dict[str, Any]:
         spec = PSDSpec.from_dict(features)
         return {"segment_s": spec.segment_s, "band_hz": spec.band_hz, "spacing_hz": spec.spacing_hz,
-                "frequency": spec.frequency, "motion_features": spec.motion_features}
+                "frequency": spec.frequency, "motion_features": spec.motion_features,
+                "speed_correction": spec.speed_correction}
 
 
 class VibrationMethod(PSDMethod):
@@ -87,19 +90,60 @@ class VibrationMethod(PSDMethod):
                 "spacing_hz": tunables["spacing_hz"]}
 
 
-class SVMMethod(PSDMethod):
+class LearnedPSDMethod(PSDMethod):
+    """A scikit-learn estimator on the log-PSD features: ``c_fields`` pairs the tunables' names
+    of its regularisation constants with the TrainOptions fields that set them."""
+
+    c_fields: tuple[tuple[str, str], ...] = ()
+
+    def tunables(self, opts, estimator):
+        out = {"smooth": opts.smooth, **{k: getattr(opts, f) for k, f in self.c_fields},
+               "band_hz": list(opts.band_hz), "spacing_hz": opts.spacing_hz}
+        if opts.class_weight:  # written only when used, so earlier model files are unchanged
+            out["class_weight"] = opts.class_weight
+        return out
+
+    def options_from(self, features, tunables):
+        return {**self._psd_options(features), "smooth": tunables.get("smooth"),
+                **{f: tunables[k] for k, f in self.c_fields}, "class_weight": tunables.get("class_weight")}
+
+
+class SVMMethod(LearnedPSDMethod):
     name = "svm"
     estimators = ("svm",)
     tune_help = "segment length, C and smoothing"
+    c_fields = (("C", "svm_c"),)
 
     def make_estimator(self, opts):
-        return SVMClassifier(C=opts.svm_c)
+        return SVMClassifier(C=opts.svm_c, class_weight=opts.class_weight, covariates=int(opts.speed_correction))
 
-    def tunables(self, opts, estimator):
-        return {"smooth": opts.smooth, "C": opts.svm_c, "band_hz": list(opts.band_hz), "spacing_hz": opts.spacing_hz}
 
-    def options_from(self, features, tunables):
-        return {**self._psd_options(features), "smooth": tunables.get("smooth"), "svm_c": tunables["C"]}
+class LogisticPSDMethod(LearnedPSDMethod):
+    """Multinomial logistic regression on the log-PSD features (with --class-weight balanced,
+    the best per-segment balanced accuracy measured on BorealTC; docs/classify.md)."""
+
+    name = "logistic"
+    estimators = ("logistic",)
+    tune_help = "segment length, C and smoothing"
+    c_fields = (("C", "logistic_c"),)
+
+    def make_estimator(self, opts):
+        return LogisticClassifier(C=opts.logistic_c, class_weight=opts.class_weight)
+
+
+class EnsembleMethod(LearnedPSDMethod):
+    """SVM and logistic regression on the same log-PSD features, probabilities multiplied
+    (classify/ensemble.py); with speed correction only the SVM member uses the covariate."""
+
+    name = "ensemble"
+    estimators = ("ensemble",)
+    tune_help = "segment length and smoothing"
+    c_fields = (("C", "svm_c"), ("logistic_C", "logistic_c"))
+
+    def make_estimator(self, opts):
+        from .ensemble import EnsembleClassifier
+        return EnsembleClassifier(svm_c=opts.svm_c, logistic_c=opts.logistic_c, class_weight=opts.class_weight,
+                                  covariates=int(opts.speed_correction))
 
 
 class TICMethod(ClassifierMethod):
@@ -153,20 +197,24 @@ class MCRMethod(ClassifierMethod):
         if opts.mcr_classifier == "rules":
             from .mcr import MCRRules
             return MCRRules()
-        return LogisticClassifier()
+        return LogisticClassifier(class_weight=opts.class_weight)
 
     def tunables(self, opts, estimator):
-        return {"smooth": opts.smooth, "classifier": opts.mcr_classifier, "window_s": opts.mcr_window_s}
+        out = {"smooth": opts.smooth, "classifier": opts.mcr_classifier, "window_s": opts.mcr_window_s}
+        if opts.class_weight:
+            out["class_weight"] = opts.class_weight
+        return out
 
     def check_features(self, features):
         float(features["window_s"])
 
     def options_from(self, features, tunables):
         return {"smooth": tunables.get("smooth"), "mcr_window_s": float(features["window_s"]),
-                "mcr_classifier": tunables.get("classifier", "logistic")}
+                "mcr_classifier": tunables.get("classifier", "logistic"), "class_weight": tunables.get("class_weight")}
 
 
-METHODS: dict[str, ClassifierMethod] = {m.name: m for m in (VibrationMethod(), TICMethod(), MCRMethod(), SVMMethod())}
+METHODS: dict[str, ClassifierMethod] = {m.name: m for m in (VibrationMethod(), TICMethod(), MCRMethod(), SVMMethod(),
+                                                           LogisticPSDMethod(), EnsembleMethod())}
 
 
 def method(name: str) -> ClassifierMethod:
@@ -184,6 +232,9 @@ def estimator_from_params(kind: str | None, params: dict[str, Any]) -> Any:
     if kind == "mcr-rules":
         from .mcr import MCRRules
         return MCRRules.from_params(params)
+    if kind == "ensemble":
+        from .ensemble import EnsembleClassifier
+        return EnsembleClassifier.from_params(params)
     if kind in table:
         return table[kind].from_params(params)
     raise ModelFileError(f"unknown estimator {kind!r} in model file")

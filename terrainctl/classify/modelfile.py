@@ -24,7 +24,7 @@ from ..io.atomic import write_text_atomic
 
 SCHEMA = "terrainctl.classifier"
 VERSION = 1
-METHODS = ("vibration", "tic", "mcr", "svm")
+METHODS = ("vibration", "tic", "mcr", "svm", "logistic", "ensemble")
 REQUIRED = ("schema", "version", "method", "labels", "features", "tunables", "provenance", "params", "sha256")
 
 

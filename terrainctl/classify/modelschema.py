@@ -32,7 +32,8 @@ Vec = Annotated[list[Num], Field(max_length=MAX_DIM)]
 Mat = Annotated[list[Vec], Field(max_length=MAX_ROWS)]
 
 # method -> the estimator kinds train() makes for it
-ESTIMATORS_OF = {"vibration": ("vibration",), "svm": ("svm",), "tic": ("pnn",),
+ESTIMATORS_OF = {"vibration": ("vibration",), "svm": ("svm",), "logistic": ("logistic",),
+                 "ensemble": ("ensemble",), "tic": ("pnn",),
                  "mcr": ("logistic", "mcr-rules")}
 
 
@@ -170,10 +171,14 @@ class SVMParams(_Params):
     dual_coef: Mat
     intercept: Vec
     n_support: Annotated[list[Count], Field(max_length=MAX_LABELS)]
+    class_weight: Literal["balanced"] | None = None
+    covariate_slopes: Annotated[list[Vec], Field(min_length=1, max_length=16)] | None = None
 
     @model_validator(mode="after")
     def _shapes(self) -> "SVMParams":
         n, k, nsv = len(self.mu), len(self.classes), len(self.support_vectors)
+        _need(self.covariate_slopes is None or _cols(self.covariate_slopes, "covariate_slopes") == n,
+              "covariate_slopes must be covariates x features")
         _need(len(self.sd) == n and _cols(self.support_vectors, "support_vectors") == n,
               "mu, sd and support vector columns must agree")
         _need(len(self.n_support) == k and sum(self.n_support) == nsv, "n_support must count the support vectors per class")
@@ -196,6 +201,20 @@ class LogisticParams(_Params):
         n = len(self.mu)
         _need(len(self.sd) == n and len(self.coef) == len(self.classes) and _cols(self.coef, "coef") == n
               and len(self.intercept) == len(self.classes), "coef must be classes x features, one intercept per class")
+        return self
+
+
+class EnsembleParams(_Params):
+    estimator: Literal["ensemble"]
+    covariates: Annotated[StrictInt, Field(ge=0, le=16)]
+    svm: SVMParams
+    logistic: LogisticParams
+
+    @model_validator(mode="after")
+    def _members(self) -> EnsembleParams:
+        _need(self.svm.classes == self.classes == self.logistic.classes, "ensemble members must share the classes")
+        _need(len(self.svm.covariate_slopes or []) == self.covariates, "the svm member must hold one slope row per covariate")
+        _need(len(self.logistic.mu) == len(self.svm.mu), "ensemble members must read the same features")
         return self
 
 
@@ -231,17 +250,18 @@ class MCRRulesParams(_Params):
         return self
 
 
-Params = Annotated[Union[VibrationParams, PNNParams, SVMParams, LogisticParams, MCRRulesParams],
+Params = Annotated[Union[VibrationParams, PNNParams, SVMParams, LogisticParams, MCRRulesParams, EnsembleParams],
                    Field(discriminator="estimator")]
 Features = Annotated[Union[PSDFeatures, TICFeatures, MCRFeatures], Field(discriminator="kind")]
-FEATURE_KIND = {"vibration": "logpsd", "svm": "logpsd", "tic": "tic", "mcr": "mcr"}
+FEATURE_KIND = {"vibration": "logpsd", "svm": "logpsd", "logistic": "logpsd", "ensemble": "logpsd", "tic": "tic",
+                "mcr": "mcr"}
 
 
 class ClassifierDoc(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)
     schema_: Literal["terrainctl.classifier"] = Field(alias="schema")
     version: Version
-    method: Literal["vibration", "tic", "mcr", "svm"]
+    method: Literal["vibration", "tic", "mcr", "svm", "logistic", "ensemble"]
     labels: Annotated[list[Label], Field(min_length=1, max_length=MAX_LABELS)]
     features: Features
     tunables: dict[str, Any]
@@ -258,8 +278,8 @@ class ClassifierDoc(BaseModel):
               f"method {self.method} does not use {self.features.kind!r} features")
         _need(list(self.params.classes) == list(self.labels), "labels and the estimator's classes differ")
         smooth = self.tunables.get("smooth")
-        _need(smooth is None or (isinstance(smooth, float) and 0.0 < smooth < 1.0),
-              "tunables.smooth must be null or a probability in (0, 1)")
+        _need(smooth is None or smooth == "run" or (isinstance(smooth, float) and 0.0 < smooth < 1.0),
+              'tunables.smooth must be null, "run" or a probability in (0, 1)')
         return self
 
 
@@ -268,9 +288,9 @@ def _where(err: dict[str, Any]) -> str:
     for part in err.get("loc", ()):
         if isinstance(part, int):
             loc.append(f"[{part}]")
-        elif part in ("VibrationParams", "PNNParams", "SVMParams", "LogisticParams", "MCRRulesParams",
+        elif part in ("VibrationParams", "PNNParams", "SVMParams", "LogisticParams", "MCRRulesParams", "EnsembleParams",
                       "PSDFeatures", "TICFeatures", "MCRFeatures") or "-" in str(part) or part in (
-                      "vibration", "pnn", "svm", "logistic", "mcr-rules", "logpsd", "tic", "mcr"):
+                      "vibration", "pnn", "svm", "logistic", "mcr-rules", "ensemble", "logpsd", "tic", "mcr"):
             continue
         else:
             loc.append(("." if loc else "") + str(part))

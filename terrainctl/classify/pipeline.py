@@ -28,7 +28,7 @@ from .evaluate import Evaluation, evaluate
 from .features import SegmentFeatures, psd_features, psd_matrix, segment_stats, tic_features  # noqa: F401
 from .methods import METHODS as REGISTRY
 from .methods import estimator_from_params, method as method_of
-from .smoothing import smooth_probabilities
+from .smoothing import smooth
 
 METHODS = tuple(REGISTRY)
 
@@ -46,14 +46,17 @@ class TrainOptions:
     threshold: float = 1.0
     tune: bool = False
     svm_c: float = 10.0
+    logistic_c: float = 0.1           # logistic: inverse L2 regularisation
     sigma: float | None = None
     vehicle_model: Any = None         # built-in name, JSON path or vehicle-model dict
     segment_m: float = 1.0
     mcr_window_s: float = 10.0
     mcr_classifier: str = "logistic"  # or "rules"
-    smooth: float | None = None       # p_stay of the transition model; None = off
+    smooth: float | str | None = None  # p_stay of the transition model, "run" (one terrain per run), None = off
     frequency: str = "time"           # vibration/svm: "time" (Hz) or "spatial" (cycles/m, track speed)
     motion_features: bool = False     # vibration/svm: append forward, turn and track speed
+    speed_correction: bool = False    # svm: features' within-terrain dependence on log track speed removed
+    class_weight: str | None = None   # svm, mcr logistic: None or "balanced"
 
 
 # ----------------------------------------------------------------------------- features
@@ -101,7 +104,7 @@ class TrainedModel:
         meth = REGISTRY[doc["method"]]
         if kind not in meth.estimators:
             raise ModelFileError(f"estimator {kind!r} does not belong to method {doc['method']!r}"
-                                 if kind in ("vibration", "pnn", "svm", "logistic", "mcr-rules")
+                                 if kind in ("vibration", "pnn", "svm", "logistic", "mcr-rules", "ensemble")
                                  else f"unknown estimator {kind!r} in model file")
         est = estimator_from_params(kind, params)
         if list(est.classes_) != list(doc["labels"]):
@@ -134,7 +137,7 @@ class TrainedModel:
             for s in np.unique(sides):
                 idx = np.nonzero(sides == s)[0]
                 idx = idx[np.argsort(feats.start_s[idx])]
-                post = smooth_probabilities(prob[idx], float(p_stay))
+                post = smooth(prob[idx], p_stay)
                 for row, (j, k) in enumerate(zip(idx, np.argmax(post, axis=1))):
                     # The voting method keeps its caution: a weak smoothed majority stays unknown.
                     conf_ok = self.method != "vibration" or post[row, k] >= 0.6
@@ -148,7 +151,7 @@ class TrainedModel:
         model uses motion features or spatial frequency; TIC: vertical, roll), to
         [(side, label)]. No smoothing (it needs the neighbouring segments)."""
         data = np.asarray(data, dtype=np.float64)[None]
-        if self.method in ("vibration", "svm"):
+        if self.method in ("vibration", "svm", "logistic", "ensemble"):
             X, _ = psd_matrix(data, rate_hz, PSDSpec.from_dict(self.features))
             return [("both", self.estimator.predict(X)[0])]
         if self.method == "tic":
@@ -262,7 +265,7 @@ def train(logs: Sequence[Log], opts: TrainOptions,
     search = None
     from .tuning import TuningCache, tune, tuned_features, tuning_cache
     if cache is None and svm_by_segment is not None:
-        cache = TuningCache(dict(svm_by_segment), [], tuple(opts.stats_channels))
+        cache = TuningCache(dict(svm_by_segment), [], tuple(opts.stats_channels), opts.speed_correction)
     if opts.tune:
         if cache is None:
             cache = tuning_cache(logs, opts)
@@ -331,7 +334,7 @@ def _check_width(est: Any, feats: SegmentFeatures) -> None:
     ref = getattr(est, "columns_", None) if hasattr(est, "curve_idx_") else None
     if ref is None:
         ref = getattr(est, "mean_", getattr(est, "mu_", None))
-    want = None if ref is None else len(ref)
+    want = None if ref is None else len(ref) + int(getattr(est, "covariates", 0))
     got = feats.X.shape[1] if feats.X.ndim == 2 else None
     if want is not None and got != want:
         from ..errors import InputError

@@ -37,8 +37,12 @@ from .pipeline import (
 # the 2-5 s range, and the smoothing from off to "a terrain lasts ~50 segments".
 # "stats": (True, False) makes a search with --stats-channels also score the log-PSDs alone.
 # Off by default: measured nested on BorealTC it lowered the honest score (docs/classify.md).
+# "run" (one terrain per run, the limit P -> 1) was added in the third pass, after LORO scores on
+# BorealTC had been seen; its honest value is the nested score (docs/classify.md). With
+# --speed-correction, "speed_correction": (True, False) scores each candidate with and without it.
 SVM_GRID: dict[str, tuple] = {"segment_s": (2.0, 3.0, 5.0), "svm_c": (1.0, 10.0, 100.0),
-                              "smooth": (None, 0.8, 0.9, 0.95, 0.98), "stats": (True,)}
+                              "smooth": (None, 0.8, 0.9, 0.95, 0.98, "run"), "stats": (True,),
+                              "speed_correction": (True, False)}
 SVM_STATS_CHOICE: dict[str, tuple] = {**SVM_GRID, "stats": (True, False)}
 
 
@@ -65,17 +69,20 @@ def tune_svm(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOpti
     smaller-C / weaker-smoothing / with-statistics candidate)."""
     grid = grid or SVM_GRID
     refits = [{"svm_c": float(c)} for c in grid["svm_c"]]
-    variants = [True] if not opts.stats_channels else [bool(v) for v in grid.get("stats", (True,))]
+    stats = [True] if not opts.stats_channels else [bool(v) for v in grid.get("stats", (True,))]
+    speed = [False] if not opts.speed_correction else [bool(v) for v in grid.get("speed_correction", (True,))]
     best, results = None, []
-    for keep in variants:
-        feats = by_segment if keep else {k: [without_stats(f, opts) for f in v] for k, v in by_segment.items()}
-        o = opts if keep else replace(opts, stats_channels=())
+    for keep, corr in itertools.product(stats, speed):
+        feats = {k: [variant_features(f, opts, keep, corr) for f in v] for k, v in by_segment.items()}
+        o = replace(opts, stats_channels=opts.stats_channels if keep else (), speed_correction=corr)
         try:
             tuned, search = search_refit_and_smoothing(feats, o, "segment_s", refits, grid["smooth"], {"svm_c": "C"})
         except NotEnoughDataError:
             continue
         if opts.stats_channels:
             search["best"]["stats_channels"] = ",".join(tuned.stats_channels) or "none"
+        if opts.speed_correction:
+            search["best"]["speed_correction"] = corr
         results.append(search["n_candidates"])
         if best is None or search["best"]["accuracy"] > best[1]["best"]["accuracy"] + 1e-12:
             best = (tuned, search)
@@ -83,6 +90,15 @@ def tune_svm(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOpti
         raise NotEnoughDataError("tuning needs runs (or terrain stretches) of at least two terrains")
     best[1]["n_candidates"] = int(sum(results))
     return best
+
+
+def variant_features(f: SegmentFeatures, opts: TrainOptions, keep_stats: bool, speed_correction: bool) -> SegmentFeatures:
+    """A run's features (extracted with ``opts``) for a candidate that may drop the statistics
+    and the speed covariate (the last column, see psd_matrix)."""
+    if opts.speed_correction and not speed_correction:
+        fr, p, extra = f.raw
+        f = replace(f, X=f.X[:, :-1], raw=(fr, p, extra[:, :-1]))
+    return f if keep_stats else without_stats(f, opts)
 
 
 def without_stats(f: SegmentFeatures, opts: TrainOptions) -> SegmentFeatures:
@@ -133,7 +149,7 @@ def search_refit_and_smoothing(by_key: dict[float, Sequence[SegmentFeatures]], o
 def nested_leave_one_run_out(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions,
                              grid: dict[str, tuple] | None = None) -> tuple[Evaluation, list[dict]]:
     """Honest score of ``svm --tune`` (see nested_cv), on the svm cache {segment: features}."""
-    return nested_cv(TuningCache(dict(by_segment), [], tuple(opts.stats_channels)), opts,
+    return nested_cv(TuningCache(dict(by_segment), [], tuple(opts.stats_channels), opts.speed_correction), opts,
                      lambda inner, o: tune_svm(inner.by_key, o, grid))
 
 
@@ -237,8 +253,13 @@ def tune_vibration(feats: Sequence[SegmentFeatures], opts: TrainOptions,
 # ----------------------------------------------------------------------------- any method's search
 # Fixed before any score was seen (like SVM_GRID): TIC's travel per segment a factor of two
 # either side of the default, MCR's window as given (--window); both with svm's smoothing values.
+# logistic (third pass): svm's segment lengths, C a decade either side of 0.1 (the value of the
+# earlier passes' scratch runs).
 GRIDS: dict[str, dict[str, tuple]] = {
     "tic": {"segment_m": (0.5, 1.0, 2.0), "smooth": SVM_GRID["smooth"]},
+    "logistic": {"segment_s": SVM_GRID["segment_s"], "logistic_c": (0.01, 0.1, 1.0), "smooth": SVM_GRID["smooth"]},
+    # ensemble: the members' C as given (--svm-c, --logistic-c); segment length and smoothing searched
+    "ensemble": {"segment_s": SVM_GRID["segment_s"], "smooth": SVM_GRID["smooth"]},
     "mcr": {"mcr_window_s": (), "smooth": SVM_GRID["smooth"]},  # () = the window given (--window)
 }
 
@@ -251,17 +272,19 @@ class TuningCache:
     by_key: dict[Any, list[SegmentFeatures]]
     skipped: list[dict[str, str]]
     stats_channels: tuple[str, ...] = ()  # svm: the statistics the features hold (a search may drop them)
+    speed_correction: bool = False        # the features end with the speed covariate (an svm search may drop it)
 
     def without(self, run: str) -> TuningCache:
         return TuningCache({k: [f for f in v if f.run != run] for k, v in self.by_key.items()}, self.skipped,
-                           self.stats_channels)
+                           self.stats_channels, self.speed_correction)
 
     def runs(self) -> list[str]:
         return list(dict.fromkeys(f.run for v in self.by_key.values() for f in v))
 
 
 def _feature_key(opts: TrainOptions) -> str | None:
-    return {"svm": "segment_s", "tic": "segment_m", "mcr": "mcr_window_s"}.get(opts.method)
+    return {"svm": "segment_s", "logistic": "segment_s", "ensemble": "segment_s", "tic": "segment_m",
+            "mcr": "mcr_window_s"}.get(opts.method)
 
 
 def tuning_cache(logs: Sequence[Log], opts: TrainOptions, grid: dict[str, tuple] | None = None) -> TuningCache:
@@ -278,7 +301,8 @@ def tuning_cache(logs: Sequence[Log], opts: TrainOptions, grid: dict[str, tuple]
             continue
     if not by_key:
         raise NotEnoughDataError(f"no run holds a full segment for any candidate {key}")
-    return TuningCache(by_key, skipped, tuple(opts.stats_channels) if opts.method == "svm" else ())
+    svm = opts.method == "svm"
+    return TuningCache(by_key, skipped, tuple(opts.stats_channels) if svm else (), opts.speed_correction)
 
 
 def tune(cache: TuningCache, opts: TrainOptions, grid: dict | None = None) -> tuple[TrainOptions, dict]:
@@ -288,7 +312,9 @@ def tune(cache: TuningCache, opts: TrainOptions, grid: dict | None = None) -> tu
     if opts.method == "vibration":
         return tune_vibration(cache.by_key[None], opts, grid)
     grid = grid or GRIDS[opts.method]
-    return search_refit_and_smoothing(cache.by_key, opts, _feature_key(opts), [{}], grid["smooth"])
+    refits = [{"logistic_c": float(c)} for c in grid.get("logistic_c", ())] or [{}]
+    return search_refit_and_smoothing(cache.by_key, opts, _feature_key(opts), refits, grid["smooth"],
+                                      {"logistic_c": "C"})
 
 
 def tuned_features(cache: TuningCache, opts: TrainOptions) -> list[SegmentFeatures]:
@@ -296,10 +322,11 @@ def tuned_features(cache: TuningCache, opts: TrainOptions) -> list[SegmentFeatur
     if key is None:
         return [rebin(f, opts) for f in cache.by_key[None]]
     feats = cache.by_key[float(getattr(opts, key))]
-    if cache.stats_channels and not opts.stats_channels:  # the search dropped the statistics
-        held = replace(opts, stats_channels=cache.stats_channels)
-        return [without_stats(f, held) for f in feats]
-    return feats
+    keep = not (cache.stats_channels and not opts.stats_channels)  # else the search dropped the statistics
+    if keep and opts.speed_correction == cache.speed_correction:
+        return feats
+    held = replace(opts, stats_channels=cache.stats_channels, speed_correction=cache.speed_correction)
+    return [variant_features(f, held, keep, opts.speed_correction) for f in feats]
 
 
 def rebin(f: SegmentFeatures, opts: TrainOptions) -> SegmentFeatures:

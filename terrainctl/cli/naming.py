@@ -28,7 +28,7 @@ METAVARS: dict[str, str] = {
     "--effects-file": "FILE", "--channels": "CHANNELS", "--stats-channels": "CHANNELS",
     "--rate": "HZ", "--spacing": "HZ", "--band": "LO,HI", "--model": "MODEL",
     "--analyses": "ANALYSIS", "--diagnose": "MODEL", "--method": "METHOD", "--theta-m": "FORM",
-    "--c1": "X", "--c2": "X", "--ridge": "X", "--threshold": "X", "--sigma": "X", "--svm-c": "C",
+    "--c1": "X", "--c2": "X", "--ridge": "X", "--threshold": "X", "--sigma": "X", "--svm-c": "C", "--logistic-c": "C", "--class-weight": "KIND",
     "--shear-k": "M", "--wheel-radius": "M", "--wheel-width": "M", "--segment-m": "M",
     "--torque-constant": "N*M/A", "--current-offset": "A", "--slip-min": "SLIP",
     "--slip-max": "SLIP", "--side": "SIDE", "--known": "NAME=X,...", "--pressure-sinkage": "SOIL",

@@ -20,9 +20,14 @@ def label_source(value: str) -> str:
     return v
 
 
-def check_smooth(smooth: float | None) -> None:
-    if smooth is not None and not 0.0 < smooth < 1.0:
-        raise UsageError("--smooth is the probability of staying on the same terrain, in (0, 1)")
+def check_smooth(smooth: float | str | None) -> float | str | None:
+    """--smooth's value: None, a probability of staying in (0, 1), or "run" (one terrain per run)."""
+    from ..classify.smoothing import parse_smooth
+    try:
+        return parse_smooth(smooth)
+    except (TypeError, ValueError):
+        raise UsageError('--smooth is the probability of staying on the same terrain, in (0, 1), '
+                         'or "run" (each run holds one terrain)') from None
 
 
 @dataclass(frozen=True)
@@ -30,7 +35,7 @@ class ClassifyOptions:
     logs: tuple[Path, ...]
     model_path: Path                    # the model file from `train` (--classifier)
     label_from: str | None = None       # also score against these labels
-    smooth: float | None = None         # overrides the model's temporal smoothing
+    smooth: float | str | None = None   # overrides the model's temporal smoothing ("run": one terrain per run)
     profile: str | None = None
     strict: bool = False
 
@@ -50,9 +55,9 @@ def run_classify(opts: ClassifyOptions) -> ClassifyResult:
     from ..classify.pipeline import SKIPPABLE, TrainedModel, skip_reason, summary
     from ..io import load_runs
     model = TrainedModel.from_doc(load_model_doc(opts.model_path))
-    check_smooth(opts.smooth)
-    if opts.smooth is not None:
-        model.tunables["smooth"] = opts.smooth
+    smooth_opt = check_smooth(opts.smooth)
+    if smooth_opt is not None:
+        model.tunables["smooth"] = smooth_opt
     src = label_source(opts.label_from) if opts.label_from else None
     segments: list[dict] = []
     skipped: list[dict] = []

@@ -32,12 +32,15 @@ class TrainCommandOptions:
     p: int | None = None
     threshold: float = 1.0
     svm_c: float = 10.0
+    logistic_c: float = 0.1
     sigma: float | None = None
     segment_m: float = 1.0               # m
     vehicle_model: str | None = None
     mcr_classifier: str = "logistic"
     window: float = 10.0                 # s
-    smooth: float | None = None
+    smooth: float | str | None = None    # or "run"
+    speed_correction: bool = False
+    class_weight: str = "none"
     profile: str | None = None
     strict: bool = False
 
@@ -72,18 +75,24 @@ def train_options(opts: TrainCommandOptions) -> Any:
         raise UsageError(f"--method must be one of {', '.join(METHODS)}")
     if opts.mcr_classifier not in ("logistic", "rules"):
         raise UsageError("--mcr-classifier must be logistic or rules")
-    check_smooth(opts.smooth)
+    smooth = check_smooth(opts.smooth)
+    if opts.class_weight not in ("none", "balanced"):
+        raise UsageError(f"--class-weight must be none or balanced, got {opts.class_weight!r}")
+    if opts.speed_correction and method not in ("svm", "ensemble"):
+        raise UsageError("--speed-correction is an svm and ensemble option")
     if opts.frequency not in ("time", "spatial"):
         raise UsageError(f"--frequency must be time or spatial, got {opts.frequency!r}")
     return TrainOptions(method=method, label_from=label_source(opts.label_from),
                         segment_s=opts.segment, channels=_names(opts.channels),
                         stats_channels=_names(opts.stats_channels),
                         band_hz=_floats(opts.band, 2, "--band"), spacing_hz=opts.spacing,
-                        p=opts.p, threshold=opts.threshold, tune=opts.tune, svm_c=opts.svm_c,
+                        p=opts.p, threshold=opts.threshold, tune=opts.tune, svm_c=opts.svm_c, logistic_c=opts.logistic_c,
                         sigma=opts.sigma, vehicle_model=opts.vehicle_model,
                         segment_m=opts.segment_m, mcr_window_s=opts.window,
-                        mcr_classifier=opts.mcr_classifier, smooth=opts.smooth,
-                        frequency=opts.frequency, motion_features=opts.motion_features)
+                        mcr_classifier=opts.mcr_classifier, smooth=smooth,
+                        frequency=opts.frequency, motion_features=opts.motion_features,
+                        speed_correction=opts.speed_correction,
+                        class_weight=None if opts.class_weight == "none" else opts.class_weight)
 
 
 def run_train(opts: TrainCommandOptions) -> TrainResult:

@@ -96,9 +96,12 @@ class PSDSpec:
     spatial_points: int = 24
     # Append forward speed, turn speed and track speed (from wheel_speed_l/r) as features.
     motion_features: bool = False
+    # Append log10 of the track speed as a covariate column (last), which the svm uses to remove
+    # each feature's within-terrain dependence on speed (SVMClassifier ``covariates``).
+    speed_correction: bool = False
 
     def needs_wheels(self) -> bool:
-        return self.motion_features or self.frequency == "spatial"
+        return self.motion_features or self.frequency == "spatial" or self.speed_correction
 
     def columns(self) -> list[str]:
         """Channels in the order the features read them from a segment."""
@@ -116,6 +119,8 @@ class PSDSpec:
                      spatial_points=self.spatial_points)
         if self.motion_features:
             d["motion_features"] = True
+        if self.speed_correction:
+            d["speed_correction"] = True
         return d
 
     @staticmethod
@@ -128,7 +133,7 @@ class PSDSpec:
                        None if d.get("rate_hz") is None else float(d["rate_hz"]),
                        tuple(d.get("stats_channels", ())), freq,
                        tuple(map(float, d.get("spatial_band", (3.0, 60.0)))), int(d.get("spatial_points", 24)),
-                       bool(d.get("motion_features", False)))
+                       bool(d.get("motion_features", False)), bool(d.get("speed_correction", False)))
 
 
 MIN_TRACK_SPEED = 0.05  # m/s: below it a segment is mapped as if the wheels rolled this fast

@@ -166,11 +166,11 @@ def test_motion_and_spatial_features_match_classify_window(speed_runs):
 
 
 def test_registry_and_get_params():
-    assert set(methods.METHODS) == {"vibration", "tic", "mcr", "svm"}
+    assert set(methods.METHODS) == {"vibration", "tic", "mcr", "svm", "logistic", "ensemble"}
     assert pipeline.METHODS == tuple(methods.METHODS)
     for name, meth in methods.METHODS.items():
         assert meth.name == name and meth.estimators and meth.tune_help
-    assert SVMClassifier(C=3.0).get_params() == {"C": 3.0, "gamma": "scale"}
+    assert SVMClassifier(C=3.0).get_params() == {"C": 3.0, "gamma": "scale", "class_weight": None, "covariates": 0}
     assert PNN().get_params() == {"sigma": None}
     assert PairwiseVoting(threshold=2.0).get_params()["threshold"] == 2.0
     from terrainctl.vibration import features

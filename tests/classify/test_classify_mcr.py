@@ -57,11 +57,11 @@ def test_mcr_rules_round_trip(vfr_feats):
 
 def test_mcr_tune_keeps_the_window_and_nested_cv_runs(vfr_feats):
     """Issue 14: --tune for mcr searches the smoothing at the window given; nested CV works."""
-    from terrainctl.classify.tuning import TuningCache, nested_cv, tune
+    from terrainctl.classify.tuning import GRIDS, TuningCache, nested_cv, tune
     opts, feats = vfr_feats
     cache = TuningCache({20.0: feats}, [])
     tuned, search = tune(cache, opts)
-    assert tuned.mcr_window_s == 20.0 and search["n_candidates"] == 5
+    assert tuned.mcr_window_s == 20.0 and search["n_candidates"] == len(GRIDS["mcr"]["smooth"])
     ev, choices = nested_cv(cache, opts)
     assert len(choices) == len(feats) and all(c["mcr_window_s"] == 20.0 for c in choices)
     assert 0.0 <= ev.accuracy <= 1.0 and ev.n == sum(int(f.labelled().sum()) for f in feats)
