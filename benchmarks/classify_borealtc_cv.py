@@ -6,11 +6,16 @@ leave-one-run-out restricted to those moving runs (the same-speed reference).
 With --timing: training time on all shared runs (no --tune) and the time to classify one segment
 from raw samples (TrainedModel.classify_window, best of repeated batches).
 
+With --nested METHOD (svm, logistic or ensemble): the third pass's nested leave-one-run-out and
+leave-speed-out at 2-s segments, class-weighted, the search over smoothing (off, P 0.8-0.98, one
+terrain per run), C 0.01/0.1/1 for logistic and the speed correction on/off for svm.
+
 With --nested-stats: nested leave-one-run-out of `svm --tune` over tuning.SVM_STATS_CHOICE
 (segment, C, P and keeping or dropping the current/wheel statistics; 90 candidates, over an hour
 on the shared machine), with the choice of each outer fold.
 
-Run: /work/venv/bin/python benchmarks/classify_borealtc_cv.py [DATA_DIR] [--timing | --nested-stats] [NAME-SUBSTRING ...]
+Run: /work/venv/bin/python benchmarks/classify_borealtc_cv.py [DATA_DIR] [--timing | --nested-stats | --nested METHOD]
+[NAME-SUBSTRING ...]
 """
 
 from __future__ import annotations
@@ -32,6 +37,16 @@ IMU6 = ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z")
 PRO = ("motor_current_l", "motor_current_r", "wheel_speed_l", "wheel_speed_r")
 SVM = TrainOptions(method="svm", segment_s=2.0, channels=IMU6, spacing_hz=2.0, stats_channels=PRO)
 IMU_ONLY = replace(SVM, stats_channels=())
+# third pass: class weights, speed correction, one terrain per run, logistic and ensemble
+BAL = replace(IMU_ONLY, class_weight="balanced")
+SC = replace(BAL, speed_correction=True)
+LOGI = replace(BAL, method="logistic", logistic_c=0.1)
+ENS = replace(SC, method="ensemble", logistic_c=0.1)
+THIRD = [(f"{name}{tail}", replace(o, smooth=p)) for name, o in (
+    ("svm 2 s, IMU log-PSD, balanced", BAL), ("svm, balanced, speed correction", SC),
+    ("logistic 2 s, IMU log-PSD, C 0.1", replace(LOGI, class_weight=None)), ("logistic, balanced", LOGI),
+    ("ensemble (svm + logistic), balanced, speed correction", ENS))
+    for tail, p in (("", None), (", P 0.98", 0.98), (", one terrain per run", "run"))]
 CONFIGS = [
     ("svm 2 s, 6 IMU log-PSD + current/wheel stats", SVM),
     ("svm 2 s, 6 IMU log-PSD only", IMU_ONLY),
@@ -47,6 +62,7 @@ CONFIGS = [
                                                    frequency="spatial")),
     ("tic, pioneer3at model, 1 m", TrainOptions(method="tic", segment_m=1.0)),
     ("tic, husky model (identified), 1 m", TrainOptions(method="tic", segment_m=1.0, vehicle_model="husky")),
+    *THIRD,
 ]
 
 
@@ -72,6 +88,9 @@ def main() -> None:
         return
     if "--nested-stats" in args:
         nested_stats(runs)
+        return
+    if "--nested" in args:
+        nested_third(runs, args[args.index("--nested") + 1])
         return
     print("| variant | segments | LORO accuracy (balanced) | recall ASPHALT / FLOORING / ICE / SANDY_LOAM / SNOW "
           "| per-run accuracy | leave-speed-out (balanced) vs LORO on the same segments; all held-out segments |")
@@ -103,9 +122,29 @@ def nested_stats(runs) -> None:
         print(f"  {c['run']}: segment {c['segment_s']} s, C {c['C']}, P {c['smooth']}, statistics {c['stats_channels']}")
 
 
+def nested_third(runs, method: str) -> None:
+    """Nested LORO and LSO through train --cv's code, the search grid at 2-s segments."""
+    from terrainctl.classify import tuning
+    opts = {"svm": SC, "logistic": LOGI, "ensemble": ENS}[method]
+    opts = replace(opts, label_from="dirname", tune=True)
+    grid = {"segment_s": (2.0,), "smooth": tuning.SVM_GRID["smooth"]}
+    if method == "logistic":
+        grid["logistic_c"] = (0.01, 0.1, 1.0)
+    if method == "svm":
+        grid.update(svm_c=(10.0,), stats=(True,), speed_correction=(True, False))
+        tuning.SVM_GRID = grid  # the LSO folds' searches read the module's grid
+    tuning.GRIDS[method] = grid
+    c0 = time.process_time()
+    cache = tuning.tuning_cache(runs, opts, grid)
+    res = cross_validate(tuning.tuned_features(cache, opts), opts, cache)
+    print(_row(f"{method}, nested", res["n_segments"], res), f"<!-- {time.process_time() - c0:.0f} s CPU -->")
+    print("choices:", [(c["run"], c.get("smooth"), c.get("C"), c.get("speed_correction")) for c in res["fold_choices"]])
+
+
 def timing(runs) -> None:
     for name, opts in (("svm 2 s + stats", SVM), ("svm 2 s, IMU log-PSD only", IMU_ONLY),
-                       ("tic, husky", CONFIGS[-1][1])):
+                       ("tic, husky", CONFIGS[12][1]), ("logistic, balanced", LOGI),
+                       ("ensemble, balanced, speed correction", ENS)):
         opts = replace(opts, label_from="dirname")
         t0, c0 = time.perf_counter(), time.process_time()
         model, feats, _ = train(runs, opts)

@@ -22,7 +22,7 @@ def train_cmd(
     output: Path = typer.Option(..., "--output", "-o", help="Model file to write (JSON)."),
     label_from: str = typer.Option("terrain", "--label-from", help=LABEL_HELP),
     cv: bool = typer.Option(False, "--cv", help="Also evaluate: leave-one-run-out and leave-speed-out, per class, with the spread over runs (nested with --tune)."),
-    tune: bool = typer.Option(False, "--tune", help="Choose the tunables by leave-one-run-out search on the training runs (vibration: band, spacing, p, threshold; svm: segment, C, smoothing; tic: travel per segment, smoothing; mcr: smoothing)."),
+    tune: bool = typer.Option(False, "--tune", help="Choose the tunables by leave-one-run-out search on the training runs (vibration: band, spacing, p, threshold; svm, logistic: segment, C, smoothing; ensemble: segment, smoothing; tic: travel per segment, smoothing; mcr: smoothing)."),
     segment: float = typer.Option(1.0, "--segment", help="vibration/svm: segment duration, s."),
     channels: str = typer.Option("accel_z", "--channels", help="vibration/svm: comma-separated channels whose log-PSDs are stacked."),
     stats_channels: str = typer.Option("", "--stats-channels", help="vibration/svm: comma-separated channels added as per-segment mean and std (e.g. motor_current_l,motor_current_r)."),
