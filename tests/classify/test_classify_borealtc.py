@@ -129,7 +129,8 @@ def test_borealtc_nested_ensemble_one_terrain_per_run(runs, monkeypatch):
     0.8-0.98, one terrain per run) searched in every fold. Measured 0.980 accuracy, 0.976
     balanced, lowest recall 0.93 (ASPHALT); leave-speed-out 0.971 vs 0.962 on the same segments
     (docs/classify.md). Floors a few points below; a run is 3-17 % of a terrain's segments, so
-    one run more called wrong moves a recall by that much."""
+    one run more called wrong moves a recall by that much. The 2-s length is fixed here; with it
+    searched too (`train --tune --cv`) FLOORING/00's fold picks 3 s and the score is 0.895."""
     from terrainctl.classify import tuning
     from terrainctl.classify.crossval import cross_validate
     warnings.simplefilter("ignore")
