@@ -74,6 +74,11 @@ def replicate(case: str, seed: int) -> dict:
            "proposed": [t["expression"] for t in terms], "cpu_s": round(cpu, 2),
            "heldout_base": base, "heldout_after_proposal": prop["heldout_rmse_after"]}
     row["right_channels"] = bool(terms) and all(c in terms[0]["channels"] for c in channels)
+    # The largest held-out gain of a first-step library term (screened ones only): its margin to
+    # the library bar (terms.LIBRARY_MIN_GAIN) on nulls and on logs with an effect.
+    gains = [r["heldout_gain"] for r in (prop["steps"][0] if prop["steps"] else [])
+             if r["heldout_gain"] is not None and math.isfinite(r["heldout_gain"])]
+    row["best_library_gain"] = max(gains) if gains else None
     off = prop["offsets"]
     row["offsets"] = None if off is None else {k: off[k] for k in ("passes", "heldout_gain", "p_adj")}
     if truth is not None:
@@ -143,6 +148,17 @@ def bias(rs: list[dict]) -> str:
             f"replicates, mean interval half-width / 1.96 {se.mean():.3g}")
 
 
+def gain_line(rs: list[dict]) -> str:
+    """Distribution of the best first-step library gain (rows without a screened term: 0)."""
+    g = np.array([r["best_library_gain"] or 0.0 for r in rs if "best_library_gain" in r])
+    if g.size == 0:
+        return ""
+    from terrainctl.diagnose.terms import LIBRARY_MIN_GAIN
+    return (f"; best first-step library gain: median {100 * np.median(g):.1f} %, 95th percentile "
+            f"{100 * np.quantile(g, 0.95):.1f} %, min {100 * g.min():.1f} %, max {100 * g.max():.1f} %"
+            f" (bar {100 * LIBRARY_MIN_GAIN:.0f} %; above it in {int(np.sum(g > LIBRARY_MIN_GAIN))})")
+
+
 def summary(rows: list[dict]) -> list[str]:
     out = []
     for case in CASES:
@@ -157,7 +173,7 @@ def summary(rows: list[dict]) -> list[str]:
                        f"%, 95 % CI {100 * lo:.0f}-{100 * hi:.0f} %; offsets alone "
                        f"{sum(offsets_pass(r) for r in rs)}); verdicts "
                        + ", ".join(f"{v} {sum(r['verdict'] == v for r in rs)}"
-                                   for v in sorted({r['verdict'] for r in rs})))
+                                   for v in sorted({r['verdict'] for r in rs})) + gain_line(rs))
             continue
         kc = sum(r["covered"] for r in rs)
         clo, chi = wilson(kc, n)
@@ -172,7 +188,7 @@ def summary(rows: list[dict]) -> list[str]:
                                                     for v in sorted({r['verdict'] for r in rs}))
                    + f"; a registry effect left beside the term in {kp}/{n}, dropped as its "
                    f"proxy in {sum(bool(r['dropped']) for r in rs)}/{n}; per-run offsets passed "
-                   f"in {sum(offsets_pass(r) for r in rs)}/{n}")
+                   f"in {sum(offsets_pass(r) for r in rs)}/{n}" + gain_line(rs))
         ratios = [r["cut_ratio"] for r in rs if math.isfinite(r["cut_ratio"])]
         k80 = sum(x >= 0.8 for x in ratios)
         rlo, rhi = wilson(k80, len(ratios))

@@ -33,6 +33,14 @@ MAX_TERMS = 3
 FINALISTS = 8          # library terms with the smallest score-test p per step go through the full screen
 PER_CHANNEL = 2        # ... at most this many of them built on the same channel
 SCALE_SHARE = 0.1      # a parameter's optimizer scale moves its output by 0.1 sd
+# Held-out gain a library term needs (the engine's MIN_GAIN is for a registry effect named in
+# advance). The proposal takes the best of ~50 terms, and on null testbed logs the soil fit's own
+# misfit in the load is real structure that products with W or DP_model (and proxies of the
+# slip program: time_in_run, wheel_angle) reach: 4 of 60 nulls passed every gate at 2.5 %, with
+# gains of 2.7-3.4 % and p_adj down to 0.002 (Holm over the library). Terms that carry a
+# missing effect of the benchmark's sizes gain 33-89 % (docs/diagnose.md, "Measured: proposal").
+# A tenth of the held-out error variance sits 3x above the first and 3x below the second.
+LIBRARY_MIN_GAIN = 0.10
 # Units of the sample-table columns (docs/diagnose.md, "Columns of the sample table").
 COLUMN_UNITS = {"t": "s", "time_in_run": "s", "W": "N", "T": "N*m", "DP": "N", "z": "m",
                 "theta1": "rad", "slip": "-", "omega": "rad/s", "V": "m/s", "speed": "m/s",
@@ -357,6 +365,21 @@ def _finalists(finite: list[int], pvals: list[float], library: list[LibraryTerm]
     return taken
 
 
+def library_gate(c: Candidate) -> None:
+    """The engine's gates with the library's held-out gain bar (LIBRARY_MIN_GAIN) in place of
+    the registry's: a candidate that passed on a gain at or below it fails, and its reason
+    names the bar it missed."""
+    if c.test_kind == "not-testable" or c.heldout_gain > LIBRARY_MIN_GAIN:
+        return
+    parts = [f for f in c.reason.split("; ") if f != "passes all three gates"]
+    gain = (f"held-out gain {100 * c.heldout_gain:.1f} % <= {100 * LIBRARY_MIN_GAIN:.0f} % "
+            "(library bar)")
+    score = [f for f in parts if f.startswith("score test")]
+    rest = [f for f in parts if not f.startswith(("score test", "held-out gain"))]
+    c.passes = False
+    c.reason = "; ".join(score + [gain] + rest)
+
+
 def _propose(adapter: ModelAdapter, ds: Dataset, state: State, exact_cv: bool, max_terms: int,
              unit: str) -> Proposal:
     library = build_library(adapter, ds)
@@ -382,6 +405,8 @@ def _propose(adapter: ModelAdapter, ds: Dataset, state: State, exact_cv: bool, m
         live = [i for i in order if adj[i] < ALPHA]
         scr = screen(adapter, ds, current, [effects[i] for i in live], exact_cv=exact_cv,
                      n_tests=n_tests)
+        for c in scr.candidates:
+            library_gate(c)
         rows = [{**c.to_dict(), "expression": effects[i].equation,
                  "equation": effects[i].description} for i, c in zip(live, scr.candidates)]
         rows += [{"name": effects[i].name, "expression": effects[i].equation,
@@ -421,7 +446,8 @@ def proposal_lines(prop: Mapping[str, Any]) -> list[str]:
     out = [f"term proposal for {prop['output']}: library of {prop['library_size']} candidates "
            f"from the log's channels, the {FINALISTS} with the smallest score-test p per step "
            f"(at most {PER_CHANNEL} per channel) screened "
-           "(Holm over the whole library, same gates as effects):"]
+           f"(Holm over the whole library, same gates as effects but a held-out gain > "
+           f"{100 * LIBRARY_MIN_GAIN:.0f} %):"]
 
     def num(x: float, spec: str) -> str:
         return format(x, spec) if x is not None and math.isfinite(x) else "-"
