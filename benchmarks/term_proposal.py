@@ -58,7 +58,7 @@ def case_logs(case: str, seed: int) -> list:
     return logs
 
 
-def replicate(case: str, seed: int) -> dict:
+def replicate(case: str, seed: int, with_alone: bool = True) -> dict:
     from terrainctl.diagnose import diagnose
     model, truth, value, channels = CASES[case]
     logs = case_logs(case, seed)
@@ -86,7 +86,8 @@ def replicate(case: str, seed: int) -> dict:
         cut_true = base - row["heldout_true_term"]
         cut_prop = base - prop["heldout_rmse_after"]
         row["cut_ratio"] = cut_prop / cut_true if cut_true > 0 else float("nan")
-        row.update(alone(logs, model, row))
+        if with_alone:
+            row.update(alone(logs, model, row))
     return row
 
 
@@ -216,6 +217,8 @@ def main() -> None:
     ap.add_argument("--seed0", type=int, default=500)
     ap.add_argument("--alone-from", help="JSON lines of an earlier run: add the proposed terms' "
                                          "own cut (cut_ratio_alone) and summarise")
+    ap.add_argument("--skip-alone", action="store_true",
+                    help="leave out the proposed terms' own cut (add it later with --alone-from)")
     ap.add_argument("--coverage-only", action="store_true",
                     help="only --with-term with the true expression (cases with an effect)")
     a = ap.parse_args()
@@ -243,7 +246,7 @@ def main() -> None:
         return
     for case in a.case or list(CASES):
         for r in range(a.replicates):
-            row = replicate(case, a.seed0 + r)
+            row = replicate(case, a.seed0 + r, with_alone=not a.skip_alone)
             rows.append(row)
             print(json.dumps(row), flush=True)
     print("\n".join(summary(rows)), flush=True)
