@@ -199,9 +199,10 @@ def summary(rows: list[dict]) -> list[str]:
         out.append(f"{case}: right channels in {k}/{n} ({100 * k / n:.0f} %, CI {100 * lo:.0f}-"
                    f"{100 * hi:.0f} %); cut >= 80 % of the true term's in {k80}/{len(ratios)} "
                    f"(CI {100 * rlo:.0f}-{100 * rhi:.0f} %), median ratio "
-                   f"{np.median(ratios):.2f}; proposed term(s) alone >= 80 % in {s80}/{len(solo)} "
-                   f"(CI {100 * slo:.0f}-{100 * shi:.0f} %, median "
-                   f"{np.median(solo) if solo else float('nan'):.2f}); --with-term CI covers the truth in {kc}/{n} "
+                   f"{np.median(ratios):.2f}; "
+                   + (f"proposed term(s) alone >= 80 % in {s80}/{len(solo)} (CI {100 * slo:.0f}-"
+                      f"{100 * shi:.0f} %, median {np.median(solo):.2f}); " if solo else "")
+                   + f"--with-term CI covers the truth in {kc}/{n} "
                    f"({100 * kc / n:.0f} %, CI {100 * clo:.0f}-{100 * chi:.0f} %); {bias(rs)}")
     cpu = [r["cpu_s"] for r in rows if "cpu_s" in r]
     if cpu:

@@ -37,9 +37,11 @@ SCALE_SHARE = 0.1      # a parameter's optimizer scale moves its output by 0.1 s
 # advance). The proposal takes the best of ~50 terms, and on null testbed logs the soil fit's own
 # misfit in the load is real structure that products with W or DP_model (and proxies of the
 # slip program: time_in_run, wheel_angle) reach: 4 of 60 nulls passed every gate at 2.5 %, with
-# gains of 2.7-3.4 % and p_adj down to 0.002 (Holm over the library). Terms that carry a
-# missing effect of the benchmark's sizes gain 33-89 % (docs/diagnose.md, "Measured: proposal").
-# A tenth of the held-out error variance sits 3x above the first and 3x below the second.
+# gains of 2.7-3.4 % and p_adj down to 0.002 (Holm over the library). Measured at this bar
+# (docs/diagnose.md, "Measured: proposal"): the best first-step library gain on 150 fresh nulls
+# is at most 4.3 %; the terms of the planted effects gain 24-47 % (battery) and 11.4-23.5 %
+# (slip drag, on top of the registry proxy it later drops). A smaller slip drag than the
+# benchmark's is missed first.
 LIBRARY_MIN_GAIN = 0.10
 # Units of the sample-table columns (docs/diagnose.md, "Columns of the sample table").
 COLUMN_UNITS = {"t": "s", "time_in_run": "s", "W": "N", "T": "N*m", "DP": "N", "z": "m",
