@@ -14,6 +14,15 @@ Per replicate (issue-11 family, bulldozing planted at the magnitude that changes
   and the gate(s) that rejected it.
 Prints one line per replicate and a summary.
 Run: nice -n 10 python benchmarks/diagnose_power.py [--cases 16] [--seed 100]
+
+``--designs``: which testbed campaigns make bulldozing, rate-shear and grouser identifiable
+(no diagnosis, the independent simulator alone: its own finite-difference Jacobian of z, T
+and DP in noise units over the seven base parameters, the effect planted at 10 % of DP,
+the non-absorbable share and lambda_eff = |g_perp|^2 (1 - rho)/(1 + rho) with the
+simulator's own AR(1) rho), for each design of independent_wheel.DESIGNS and for a
+campaign with a second wheel (4 loads on each), with all three outputs and with DP alone.
+One JSON line per (case, design, effect) to --out.
+Run: nice -n 10 python benchmarks/diagnose_power.py --designs [--cases 12] [--out FILE]
 """
 
 from __future__ import annotations
@@ -73,10 +82,119 @@ def one(case, seed: int) -> dict:
             "folds": f"{cand.folds_improved_active}/{cand.folds_active}", "reason": cand.reason}
 
 
+BASE = ("c", "phi", "k", "n", "K", "c1", "c2")
+HARD = ("bulldozing", "rate-shear", "grouser")
+
+
+def _campaign(case, design: str, seed: int):
+    """[(case, runs)] of a campaign: one wheel, or two (``two-wheels``: the drawn wheel and the
+    one of most different radius, four loads each, loads scaled to the same entry angle)."""
+    from dataclasses import replace
+
+    from tests.diagnose.independent_wheel import WHEELS, _runs, forces, with_design
+    rng = np.random.default_rng(seed)
+    if design != "two-wheels":
+        c = with_design(case, design)
+        return [(c, _runs(c, rng, int(DURATION_S * 10), 10.0, 0.05, DURATION_S))]
+    r2, b2 = max(WHEELS, key=lambda w: abs(w[0] - case.radius))
+    probe = (np.array([0.35]), np.array([0.3]))
+    other = replace(case, radius=r2, width=b2)
+    ratio = float(forces(other, *probe)[0][0] / forces(case, *probe)[0][0])
+    parts = [replace(case, loads=case.loads[0::2]), replace(other, loads=tuple(w * ratio for w in case.loads[1::2]))]
+    return [(c, _runs(c, rng, int(DURATION_S * 10), 10.0, 0.05, DURATION_S)) for c in parts]
+
+
+def _stacked(parts, theta: dict, effect: str, size: float, outs=("z", "T", "DP")) -> np.ndarray:
+    """The campaign's outputs in noise units (true sensor sd), soil overridden by theta."""
+    from dataclasses import replace
+
+    from tests.diagnose.independent_wheel import NOISE_SD, _outputs
+    chan = {"z": "sinkage", "T": "wheel_torque", "DP": "drawbar_pull"}
+    rows = []
+    for case, runs in parts:
+        c = replace(case, **theta)
+        fresh = [{k: v for k, v in r.items() if k != "contact"} for r in runs]
+        y = _outputs(c, fresh, effect, size)
+        rows += [y[o] / (NOISE_SD[chan[o]] * case.noise) for o in outs]
+    return np.concatenate(rows)
+
+
+def design_power(case, design: str, seed: int, effects=HARD) -> list[dict]:
+    """Non-absorbable share and ideal score-test power of each effect on one campaign."""
+    from tests.diagnose.independent_wheel import _outputs, _size_effect
+    parts = _campaign(case, design, seed)
+    theta0 = {"c": case.c, "phi": case.phi, "k": case.k, "n": case.n, "K": case.K,
+              "c1": case.c1, "c2": case.c2}
+    steps = {"c": 0.01 * case.c, "phi": 0.005, "k": 0.01 * case.k, "n": 0.005, "K": 0.01 * case.K,
+             "c1": 0.005, "c2": 0.005}
+    y0 = {o: _stacked(parts, theta0, "bulldozing", 0.0, o) for o in (("z", "T", "DP"), ("DP",))}
+    jac = {o: [] for o in y0}
+    for name in BASE:
+        for o, y_o in y0.items():
+            hi = _stacked(parts, {**theta0, name: theta0[name] + steps[name]}, "bulldozing", 0.0, o)
+            jac[o].append((hi - y_o) / steps[name])
+    rows = []
+    for eff in effects:
+        sizes = []
+        for case_w, runs in parts:
+            plain = _outputs(case_w, [{k: v for k, v in r.items() if k != "contact"} for r in runs], eff, 0.0)
+            sizes.append(_size_effect(case_w, runs, eff, 0.10, plain))
+        size = float(np.mean(sizes))
+        for o, y_o in y0.items():
+            g = _stacked(parts, theta0, eff, size, o) - y_o
+            J = np.column_stack(jac[o])
+            coef, *_ = np.linalg.lstsq(J / np.linalg.norm(J, axis=0), g, rcond=None)
+            g_perp = g - (J / np.linalg.norm(J, axis=0)) @ coef
+            lam = float(g_perp @ g_perp) * (1.0 - case.rho) / (1.0 + case.rho)
+            rows.append({"design": design, "effect": eff, "outputs": "+".join(o), "size": size,
+                         "absorbed": 1.0 - float(g_perp @ g_perp) / max(float(g @ g), 1e-300),
+                         "lambda_eff": lam, "power": power_chi2_1(lam, 0.05 / 6),
+                         "n": case.n, "phi_deg": float(np.degrees(case.phi)), "rho": case.rho})
+    return rows
+
+
+def designs_main(n_cases: int, seed: int, out: Path) -> None:
+    import json
+
+    from tests.diagnose.independent_wheel import DESIGNS, draw_case
+    rows = []
+    with out.open("a") as fh:
+        for k in range(n_cases):
+            rng = np.random.default_rng([seed, k])
+            case = draw_case(rng)
+            s = int(rng.integers(2**31))
+            for design in DESIGNS + ("two-wheels",):
+                for row in design_power(case, design, s):
+                    row["case"] = k
+                    rows.append(row)
+                    fh.write(json.dumps(row) + "\n")
+                    print(f"{k:2d} {design:13s} {row['effect']:11s} {row['outputs']:7s} absorbed "
+                          f"{100 * row['absorbed']:5.1f} % lambda_eff {row['lambda_eff']:8.1f} "
+                          f"power {row['power']:.2f}", flush=True)
+    print(design_summary(rows))
+
+
+def design_summary(rows: list[dict]) -> str:
+    out = []
+    keys = sorted({(r["effect"], r["outputs"], r["design"]) for r in rows})
+    for eff, outs, design in keys:
+        sel = [r for r in rows if (r["effect"], r["outputs"], r["design"]) == (eff, outs, design)]
+        ab = np.array([r["absorbed"] for r in sel])
+        pw = np.array([r["power"] for r in sel])
+        out.append(f"{eff:11s} {outs:7s} {design:13s} {len(sel):3d} cases: median absorbed "
+                   f"{100 * np.median(ab):5.1f} %, mean power {pw.mean():.2f}, "
+                   f"power >= 0.9 in {int(np.sum(pw >= 0.9))}")
+    return "\n".join(out)
+
+
 def main() -> None:
     from tests.diagnose.independent_wheel import draw_case
     arg = lambda name, d: int(sys.argv[sys.argv.index(name) + 1]) if name in sys.argv else d  # noqa: E731
     n_cases, seed = arg("--cases", 16), arg("--seed", 100)
+    if "--designs" in sys.argv:
+        out = Path(sys.argv[sys.argv.index("--out") + 1]) if "--out" in sys.argv else Path("power_designs.jsonl")
+        designs_main(n_cases, seed, out)
+        return
     rows = []
     for k in range(n_cases):
         rng = np.random.default_rng([seed, k])

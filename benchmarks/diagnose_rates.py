@@ -7,7 +7,12 @@ run it in chunks with different seeds); a summary with Wilson 95 % intervals at 
 python benchmarks/diagnose_rates.py --summary FILE [FILE...]).
 
 Run: nice -n 10 python benchmarks/diagnose_rates.py OUT.jsonl --nulls 60 --effects 10 [--seed 0]
-     (--effects: replicates per effect; --only NAME,NAME: plant only those effects)
+     (--effects: replicates per effect; --only NAME,NAME: plant only those effects;
+     --design NAME: the testbed campaign of independent_wheel.DESIGNS, default "issue")
+Each line also keeps every candidate's gate figures (p_adj, held-out gain, active folds,
+delta BIC), so a change of the gates can be re-scored on the same replicates
+(``--summary FILE --gates GAIN,SHARE,BIC``: the first-step verdict the engine's selection
+rule gives with those gate values).
 """
 
 from __future__ import annotations
@@ -24,7 +29,29 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 DURATION_S = 10.0   # per run (8 runs, 10 Hz: 800 samples)
 
 
-def summary(rows: list[dict]) -> str:
+def redecide(row: dict, gain: float, share: float, bic: float, alpha: float = 0.05) -> tuple[str, str | None]:
+    """The first-step verdict under other gate values, from the recorded candidate figures
+    (engine.screen's gates, the largest held-out gain of those passing; an unexplained-structure
+    verdict of the black box is kept as recorded)."""
+    if row["verdict"] == "unexplained-structure":
+        return row["verdict"], row["effect"]
+    passing = []
+    for c in row.get("candidates", []):
+        if c["test"] == "not-testable":
+            continue
+        need = max(3, math.ceil(share * c["folds_active"]))
+        if (c["p_adj"] < alpha and c["gain"] > gain and c["folds_active"] >= 3
+                and c["folds_improved_active"] >= need and c["dbic"] < bic):
+            passing.append(c)
+    if not passing:
+        return "no-missing-effect", None
+    return "missing-effect", max(passing, key=lambda c: c["gain"])["name"]
+
+
+def summary(rows: list[dict], gates: tuple[float, float, float] | None = None) -> str:
+    if gates is not None:
+        rows = [dict(r, **dict(zip(("verdict", "effect"), redecide(r, *gates))))
+                for r in rows if "candidates" in r]
     from terrainctl.diagnose.selftest import wilson
 
     def pct(k: int, m: int) -> str:
@@ -62,23 +89,34 @@ def summary(rows: list[dict]) -> str:
 
 def main() -> None:
     if "--summary" in sys.argv:
-        files = [a for a in sys.argv[sys.argv.index("--summary") + 1:] if not a.startswith("--")]
+        rest = sys.argv[sys.argv.index("--summary") + 1:]
+        files = [a for k, a in enumerate(rest) if not a.startswith("--")
+                 and not (k > 0 and rest[k - 1] == "--gates")]
         rows = [json.loads(x) for f in files for x in Path(f).read_text().splitlines() if x]
-        print(summary(rows))
+        gates = None
+        if "--gates" in sys.argv:
+            gates = tuple(float(v) for v in sys.argv[sys.argv.index("--gates") + 1].split(","))
+        print(summary(rows, gates))
         return
     from terrainctl.diagnose import diagnose
-    from tests.diagnose.independent_wheel import EFFECTS, draw_case, simulate_case
+    from tests.diagnose.independent_wheel import (
+        EFFECTS,
+        draw_case,
+        simulate_case,
+        with_design,
+    )
 
     out = Path(sys.argv[1])
     arg = lambda name, d: int(sys.argv[sys.argv.index(name) + 1]) if name in sys.argv else d  # noqa: E731
     n_null, n_eff, seed = arg("--nulls", 60), arg("--effects", 10), arg("--seed", 0)
     only = sys.argv[sys.argv.index("--only") + 1].split(",") if "--only" in sys.argv else EFFECTS
+    design = sys.argv[sys.argv.index("--design") + 1] if "--design" in sys.argv else "issue"
     plan = [(0.0, "none")] * n_null + [(0.10, e) for e in only for _ in range(n_eff)]
     order = np.random.default_rng(seed).permutation(len(plan))   # interleave nulls and effects
     with out.open("a") as fh:
         for k in order:
             rng = np.random.default_rng([seed, int(k)])
-            case = draw_case(rng)
+            case = with_design(draw_case(rng), design)
             size, planted = plan[k]
             log, truth = simulate_case(case, seed=int(rng.integers(2**31)), effect_size=size,
                                        duration=DURATION_S, effect=planted if size > 0 else "bulldozing")
@@ -91,7 +129,11 @@ def main() -> None:
                    "c1": case.c1, "c2": case.c2, "radius": case.radius, "width": case.width,
                    "rho": case.rho, "noise": case.noise, "loads": [case.loads[0], case.loads[-1]],
                    "fit_c": res.baseline["params"].get("c"), "fit_phi": res.baseline["params"].get("phi"),
-                   "message": res.message}
+                   "message": res.message, "design": design,
+                   "candidates": [{"name": c.name, "p_adj": c.p_adj, "gain": c.heldout_gain,
+                                   "folds_active": c.folds_active, "test": c.test_kind,
+                                   "folds_improved_active": c.folds_improved_active,
+                                   "dbic": c.delta_bic, "passes": c.passes} for c in res.candidates]}
             fh.write(json.dumps(row) + "\n")
             fh.flush()
     rows = [json.loads(x) for x in out.read_text().splitlines() if x]

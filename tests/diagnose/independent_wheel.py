@@ -15,7 +15,7 @@ sized to change the RMS drawbar pull by ``effect_size`` (0.10: the issue's 10 %)
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -45,6 +45,11 @@ class Case:
     rho: float        # AR(1) coefficient of the sensor noise (0: white)
     noise: float      # multiplier of NOISE_SD
     gamma: float = 15000.0
+    # Testbed design beyond the issue's default (benchmarks/diagnose_power.py --designs):
+    # the carriage speed of each run (m/s; empty: one speed for all), and a load swing
+    # within each run (share of the run's load; 0: constant load, as a dead weight gives).
+    speeds: tuple[float, ...] = ()
+    load_swing: float = 0.0
 
 
 def _simpson(y: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -132,6 +137,25 @@ def draw_case(rng: np.random.Generator) -> Case:
                 noise=float(rng.uniform(0.5, 2.0)))
 
 
+# Testbed campaigns beyond the issue's default (one carriage speed, dead-weight loads):
+# "speeds": the eight runs at carriage speeds 0.015-0.15 m/s (a decade, so ln v_s spans 2.3
+# beyond what the slip alone gives; slower, the omega and speed noise blur the slip), in an
+# order that does not follow the load;
+# "load-swing": the load swings +-30 % within each run (z and slip then vary apart).
+SPEED_ORDER = (0, 4, 7, 2, 5, 1, 6, 3)
+DESIGNS = ("issue", "speeds", "load-swing", "speeds+swing")
+
+
+def with_design(case: Case, design: str) -> Case:
+    """``case`` run as the testbed campaign ``design`` (one of DESIGNS)."""
+    if design not in DESIGNS:
+        raise ValueError(f"unknown design {design!r}")
+    m = len(case.loads)
+    speeds = tuple(0.015 * 10.0 ** (SPEED_ORDER[k % 8] / 7.0) for k in range(m)) \
+        if "speeds" in design else ()
+    return replace(case, speeds=speeds, load_swing=0.3 if "swing" in design else 0.0)
+
+
 def _slip_programme(case: Case, n: int) -> np.ndarray:
     u = np.linspace(0.0, 1.0, n)
     if case.sweep == "steps":
@@ -168,7 +192,10 @@ def _runs(case: Case, rng: np.random.Generator, n: int, rate_hz: float, speed: f
         t = np.arange(n) / rate_hz
         i = _slip_programme(case, n)
         W = load * (1.0 + 0.01 * rng.standard_normal(n))
-        V = speed * (1.0 + 0.5 * np.sin(2.0 * math.pi * t / duration) ** 2)
+        if case.load_swing:
+            W = W * (1.0 + case.load_swing * np.sin(2.0 * math.pi * 1.5 * t / duration))
+        v_run = case.speeds[k] if case.speeds else speed
+        V = v_run * (1.0 + 0.5 * np.sin(2.0 * math.pi * t / duration) ** 2)
         temp = 25.0 + 30.0 * (k + t / duration) / len(case.loads)
         runs.append({"t": k * (duration + 5.0) + t, "slip": i, "W": W, "V": V, "temp": temp,
                      "omega": V / (case.radius * (1.0 - i)), "label": f"run{k + 1:02d}",
