@@ -23,6 +23,7 @@ simulator's own AR(1) rho), for each design of independent_wheel.DESIGNS and for
 campaign with a second wheel (4 loads on each), with all three outputs and with DP alone.
 One JSON line per (case, design, effect) to --out.
 Run: nice -n 10 python benchmarks/diagnose_power.py --designs [--cases 12] [--out FILE]
+     [--only issue,speeds,two-wheels]
 """
 
 from __future__ import annotations
@@ -153,17 +154,17 @@ def design_power(case, design: str, seed: int, effects=HARD) -> list[dict]:
     return rows
 
 
-def designs_main(n_cases: int, seed: int, out: Path) -> None:
+def designs_main(n_cases: int, seed: int, out: Path, designs: tuple[str, ...]) -> None:
     import json
 
-    from tests.diagnose.independent_wheel import DESIGNS, draw_case
+    from tests.diagnose.independent_wheel import draw_case
     rows = []
     with out.open("a") as fh:
         for k in range(n_cases):
             rng = np.random.default_rng([seed, k])
             case = draw_case(rng)
             s = int(rng.integers(2**31))
-            for design in DESIGNS + ("two-wheels",):
+            for design in designs:
                 for row in design_power(case, design, s):
                     row["case"] = k
                     rows.append(row)
@@ -193,7 +194,10 @@ def main() -> None:
     n_cases, seed = arg("--cases", 16), arg("--seed", 100)
     if "--designs" in sys.argv:
         out = Path(sys.argv[sys.argv.index("--out") + 1]) if "--out" in sys.argv else Path("power_designs.jsonl")
-        designs_main(n_cases, seed, out)
+        from tests.diagnose.independent_wheel import DESIGNS
+        designs = tuple(sys.argv[sys.argv.index("--only") + 1].split(",")) if "--only" in sys.argv \
+            else DESIGNS + ("two-wheels",)
+        designs_main(n_cases, seed, out, designs)
         return
     rows = []
     for k in range(n_cases):

@@ -96,6 +96,11 @@ MCR_TERRAINS = ("pavement", "wet_pavement", "grass", "dirt", "gravel", "sand")
 
 
 WHEELS = ((0.08, 0.06), (0.1, 0.1), (0.125, 0.08), (0.15, 0.15))   # (r, b) m
+# The campaign design of the independent replicates (independent_wheel.with_design "speeds"):
+# the eight runs at carriage speeds over a decade, 0.015-0.15 m/s, in an order apart from the
+# load, so that the slip velocity varies apart from the slip (rate-dependent shear is not
+# identifiable from one carriage speed: benchmarks/diagnose_power.py --designs).
+RUN_SPEEDS = tuple(0.015 * 10.0 ** (k / 7.0) for k in (0, 4, 7, 2, 5, 1, 6, 3))
 
 
 def family_testbed(rng: np.random.Generator) -> dict[str, Any]:
@@ -103,7 +108,8 @@ def family_testbed(rng: np.random.Generator) -> dict[str, Any]:
     programmes and noise that tests/diagnose/independent_wheel.py draws from (issue 11):
     n 0.3-1.6, c 0.2-10 kPa (log-uniform), phi 15-40 deg, k 5-40 mm, c1 0.3-0.5, c2 0.1-0.4,
     the largest load 60-150 N sinking the wheel to 0.3-0.45 rad, loads down to a fifth of it,
-    slip from 0.03-0.1 to 0.5-0.7 (triangle or steps), noise 0.5-2x nominal, white in 30 %."""
+    slip from 0.03-0.1 to 0.5-0.7 (triangle or steps), noise 0.5-2x nominal, white in 30 %,
+    the runs at the carriage speeds RUN_SPEEDS."""
     from ..terramechanics.soils import Soil, Wheel
     from ..terramechanics.wong_reece import wheel_forces
     r, b = WHEELS[int(rng.integers(len(WHEELS)))]
@@ -122,7 +128,8 @@ def family_testbed(rng: np.random.Generator) -> dict[str, Any]:
             "slip_range": (float(rng.uniform(0.03, 0.1)), float(rng.uniform(0.5, 0.7))),
             "sweep": "steps" if rng.random() < 0.3 else "triangle",
             "noise_scale": float(rng.uniform(0.5, 2.0)),
-            "noise_correlation_s": 0.0 if rng.random() < 0.3 else float(rng.uniform(0.2, 1.0))}
+            "noise_correlation_s": 0.0 if rng.random() < 0.3 else float(rng.uniform(0.2, 1.0)),
+            "run_speeds": RUN_SPEEDS}
 
 
 # Each planted soil effect is sized on the drawn soil's own forces: the magnitude of its

@@ -187,16 +187,17 @@ def _noise_sd(effects: Sequence[tuple[str, dict[str, float]]], noise: dict[str, 
     return {k: v * noise_scale for k, v in sd.items()}, noise_scale
 
 
-def _carriage(plans: Sequence[RunPlan], lo: float, hi: float, sweep: str, carriage_speed: float,
-              r: float, dt: float, rng: np.random.Generator, load_variation: float,
-              rho: float) -> _Carriage:
+def _carriage(plans: Sequence[RunPlan], lo: float, hi: float, sweep: str,
+              speeds: Sequence[float], r: float, dt: float, rng: np.random.Generator,
+              load_variation: float, rho: float) -> _Carriage:
+    """``speeds``: the carriage speed of each run (m/s)."""
     t = np.concatenate([p.t0 + np.arange(p.n) * dt for p in plans])
     run = np.concatenate([np.full(p.n, p.run, dtype=object) for p in plans])
     # The wheel-speed loop tracks the slip set-point with a 0.2 s lag, run by run.
     omega = np.concatenate([
-        _lag(carriage_speed / (r * (1.0 - slip_profile(p.n, lo, hi, sweep))), dt, 0.2)
-        for p in plans])
-    V = np.full(t.size, carriage_speed)
+        _lag(v / (r * (1.0 - slip_profile(p.n, lo, hi, sweep))), dt, 0.2)
+        for p, v in zip(plans, speeds)])
+    V = np.concatenate([np.full(p.n, float(v)) for p, v in zip(plans, speeds)])
     W = np.concatenate([p.load * (1.0 + ar1_noise(rng, p.n, load_variation, rho)) for p in plans])
     return _Carriage(t, run, omega, V, 1.0 - V / (r * omega), W)
 
@@ -293,8 +294,12 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
                      sweep: str = "triangle", noise: dict[str, float] | None = None,
                      noise_scale: float = 1.0, run_gap: float = 5.0,
                      load_variation: float = 0.01,
-                     noise_correlation_s: float = NOISE_CORRELATION_S) -> tuple[Log, dict[str, Any]]:
-    """Simulated testbed log (one run per load, ``duration`` s each) and its truth dict."""
+                     noise_correlation_s: float = NOISE_CORRELATION_S,
+                     run_speeds: Sequence[float] | None = None) -> tuple[Log, dict[str, Any]]:
+    """Simulated testbed log (one run per load, ``duration`` s each) and its truth dict.
+
+    ``run_speeds``: a carriage speed per run (m/s) instead of ``carriage_speed`` for all, as a
+    campaign that varies the slip velocity apart from the slip does (rate-dependent shear)."""
     soil_obj = get_soil(soil)
     lo, hi = float(slip_range[0]), float(slip_range[1])
     _check(rate_hz, lo, hi, loads, duration, wheel_radius, wheel_width, carriage_speed)
@@ -309,7 +314,10 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
     n_run = int(round(duration * rate_hz))
     plans = [RunPlan(f"run{k + 1:02d}", float(w), k * (duration + run_gap), n_run)
              for k, w in enumerate(loads)]
-    car = _carriage(plans, lo, hi, sweep, carriage_speed, wheel.radius, dt, rng, load_variation, rho)
+    speeds = [float(carriage_speed)] * len(plans) if run_speeds is None else [float(v) for v in run_speeds]
+    if len(speeds) != len(plans) or any(not (v > 0) for v in speeds):
+        raise UsageError(f"run speeds must be {len(plans)} positive values (one per load)")
+    car = _carriage(plans, lo, hi, sweep, speeds, wheel.radius, dt, rng, load_variation, rho)
     z_true, T_true, DP_true = _forces(car, soil_obj, wheel, c1, c2, eff)
     drive = dict(DEFAULT_DRIVE)
     alpha = eff["temperature-torque"]["alpha"] if "temperature-torque" in eff else 0.0
@@ -331,7 +339,7 @@ def simulate_testbed(soil: str | Soil = "dry_sand", loads: Sequence[float] = DEF
         "wheel": wheel.to_dict(),
         "geometry": {"wheel_radius": wheel.radius, "wheel_width": wheel.width},
         "c1": float(c1), "c2": float(c2), "theta2": 0.0,
-        "carriage_speed": float(carriage_speed),
+        "carriage_speed": float(carriage_speed) if run_speeds is None else speeds,
         "rate_hz": float(rate_hz),
         "slip_range": [lo, hi], "sweep": sweep,
         "effects": [{"name": k, "params": v} for k, v in eff.items()],

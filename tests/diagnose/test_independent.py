@@ -16,7 +16,14 @@ from terrainctl.terramechanics.samples import testbed_samples
 from terrainctl.terramechanics.soils import Wheel
 from terrainctl.terramechanics.wong_reece import solve_entry_angle, wheel_forces
 
-from .independent_wheel import draw_case, entry_angle, forces, simulate_case
+from .independent_wheel import (
+    DESIGNS,
+    draw_case,
+    entry_angle,
+    forces,
+    simulate_case,
+    with_design,
+)
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -36,6 +43,25 @@ def test_two_implementations_agree_on_the_forces(seed):
     th_theirs = solve_entry_angle(W, np.array([0.1, 0.5]), soil, Wheel(case.radius, case.width),
                                   case.c1, case.c2)
     np.testing.assert_allclose(th_mine, th_theirs, rtol=2e-3)
+
+
+def test_campaign_designs_vary_what_they_say():
+    case = draw_case(np.random.default_rng([0, 2]))
+    assert with_design(case, "issue") == case          # the default campaign is the draw itself
+    for design in DESIGNS:
+        c = with_design(case, design)
+        log, _ = simulate_case(c, seed=4, duration=5.0)
+        V, run = log["carriage_speed"].v.astype(float), log["run"].v
+        per_run = np.array([np.median(V[run == lab]) for lab in dict.fromkeys(run)])
+        if "speeds" in design:
+            # a decade of speeds, not in load order (the slip velocity varies apart from load)
+            assert per_run.max() / per_run.min() > 8.0
+            assert abs(np.corrcoef(per_run, case.loads)[0, 1]) < 0.5
+        else:
+            assert per_run.max() / per_run.min() < 1.1
+        W = log["normal_load"].v.astype(float)
+        spread = np.std(W[run == "run08"]) / np.mean(W[run == "run08"])
+        assert (spread > 0.15) == ("swing" in design)
 
 
 def test_fit_recovers_an_independent_null():

@@ -137,10 +137,23 @@ def test_truth_sidecar_holds_what_scoring_needs():
 
 @pytest.mark.parametrize("kw", [dict(rate_hz=50), dict(effects=[("wobble", {})]),
                                 dict(effects=[("grouser", {"colour": 1.0})]),
-                                dict(loads=(1e6,)), dict(slip_range=(0.5, 0.2))])
+                                dict(loads=(1e6,)), dict(slip_range=(0.5, 0.2)),
+                                {"loads": (30.0, 90.0), "run_speeds": (0.05,)},
+                                {"loads": (30.0, 90.0), "run_speeds": (0.05, 0.0)}])
 def test_bad_options_are_usage_errors(kw):
     with pytest.raises(UsageError):
         simulate_testbed("dry_sand", duration=5, **kw)
+
+
+def test_each_run_at_its_own_carriage_speed():
+    log, truth = sim(run_speeds=(0.02, 0.1))
+    V, run = v(log, "carriage_speed"), log["run"].v
+    for label, speed in zip(("run01", "run02"), (0.02, 0.1)):
+        assert np.allclose(V[run == label], speed)   # noise level 0
+    assert truth["carriage_speed"] == [0.02, 0.1]
+    # the wheel turns five times faster at the same slip programme
+    w = v(log, "wheel_omega")
+    assert np.median(w[run == "run02"]) / np.median(w[run == "run01"]) == pytest.approx(5.0, rel=0.02)
 
 
 def test_bearing_capacity_and_bulldozing_sanity():
