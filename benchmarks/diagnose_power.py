@@ -23,7 +23,7 @@ simulator's own AR(1) rho), for each design of independent_wheel.DESIGNS and for
 campaign with a second wheel (4 loads on each), with all three outputs and with DP alone.
 One JSON line per (case, design, effect) to --out.
 Run: nice -n 10 python benchmarks/diagnose_power.py --designs [--cases 12] [--out FILE]
-     [--only issue,speeds,two-wheels]
+     [--only issue,speeds,two-wheels] [--first K: start at case K]
 """
 
 from __future__ import annotations
@@ -105,19 +105,23 @@ def _campaign(case, design: str, seed: int):
     return [(c, _runs(c, rng, int(DURATION_S * 10), 10.0, 0.05, DURATION_S)) for c in parts]
 
 
-def _stacked(parts, theta: dict, effect: str, size: float, outs=("z", "T", "DP")) -> np.ndarray:
-    """The campaign's outputs in noise units (true sensor sd), soil overridden by theta."""
+def _stacked(parts, theta: dict, effect: str, size: float) -> dict[str, np.ndarray]:
+    """The campaign's outputs z, T, DP in noise units (true sensor sd), soil overridden by theta."""
     from dataclasses import replace
 
     from tests.diagnose.independent_wheel import NOISE_SD, _outputs
     chan = {"z": "sinkage", "T": "wheel_torque", "DP": "drawbar_pull"}
-    rows = []
+    rows: dict[str, list[np.ndarray]] = {o: [] for o in chan}
     for case, runs in parts:
         c = replace(case, **theta)
         fresh = [{k: v for k, v in r.items() if k != "contact"} for r in runs]
         y = _outputs(c, fresh, effect, size)
-        rows += [y[o] / (NOISE_SD[chan[o]] * case.noise) for o in outs]
-    return np.concatenate(rows)
+        for o in chan:
+            rows[o].append(y[o] / (NOISE_SD[chan[o]] * case.noise))
+    return {o: np.concatenate(v) for o, v in rows.items()}
+
+
+OUTPUT_SETS = (("z", "T", "DP"), ("DP",))
 
 
 def design_power(case, design: str, seed: int, effects=HARD) -> list[dict]:
@@ -128,12 +132,11 @@ def design_power(case, design: str, seed: int, effects=HARD) -> list[dict]:
               "c1": case.c1, "c2": case.c2}
     steps = {"c": 0.01 * case.c, "phi": 0.005, "k": 0.01 * case.k, "n": 0.005, "K": 0.01 * case.K,
              "c1": 0.005, "c2": 0.005}
-    y0 = {o: _stacked(parts, theta0, "bulldozing", 0.0, o) for o in (("z", "T", "DP"), ("DP",))}
-    jac = {o: [] for o in y0}
+    y0 = _stacked(parts, theta0, "bulldozing", 0.0)
+    cols = []
     for name in BASE:
-        for o, y_o in y0.items():
-            hi = _stacked(parts, {**theta0, name: theta0[name] + steps[name]}, "bulldozing", 0.0, o)
-            jac[o].append((hi - y_o) / steps[name])
+        hi = _stacked(parts, {**theta0, name: theta0[name] + steps[name]}, "bulldozing", 0.0)
+        cols.append({o: (hi[o] - y0[o]) / steps[name] for o in y0})
     rows = []
     for eff in effects:
         sizes = []
@@ -141,26 +144,29 @@ def design_power(case, design: str, seed: int, effects=HARD) -> list[dict]:
             plain = _outputs(case_w, [{k: v for k, v in r.items() if k != "contact"} for r in runs], eff, 0.0)
             sizes.append(_size_effect(case_w, runs, eff, 0.10, plain))
         size = float(np.mean(sizes))
-        for o, y_o in y0.items():
-            g = _stacked(parts, theta0, eff, size, o) - y_o
-            J = np.column_stack(jac[o])
-            coef, *_ = np.linalg.lstsq(J / np.linalg.norm(J, axis=0), g, rcond=None)
-            g_perp = g - (J / np.linalg.norm(J, axis=0)) @ coef
+        y1 = _stacked(parts, theta0, eff, size)
+        for outs in OUTPUT_SETS:
+            g = np.concatenate([y1[o] - y0[o] for o in outs])
+            J = np.column_stack([np.concatenate([c[o] for o in outs]) for c in cols])
+            Jn = J / np.linalg.norm(J, axis=0)
+            coef, *_ = np.linalg.lstsq(Jn, g, rcond=None)
+            g_perp = g - Jn @ coef
             lam = float(g_perp @ g_perp) * (1.0 - case.rho) / (1.0 + case.rho)
-            rows.append({"design": design, "effect": eff, "outputs": "+".join(o), "size": size,
+            rows.append({"design": design, "effect": eff, "outputs": "+".join(outs), "size": size,
                          "absorbed": 1.0 - float(g_perp @ g_perp) / max(float(g @ g), 1e-300),
                          "lambda_eff": lam, "power": power_chi2_1(lam, 0.05 / 6),
                          "n": case.n, "phi_deg": float(np.degrees(case.phi)), "rho": case.rho})
     return rows
 
 
-def designs_main(n_cases: int, seed: int, out: Path, designs: tuple[str, ...]) -> None:
+def designs_main(n_cases: int, seed: int, out: Path, designs: tuple[str, ...],
+                 arg_first: int = 0) -> None:
     import json
 
     from tests.diagnose.independent_wheel import draw_case
     rows = []
     with out.open("a") as fh:
-        for k in range(n_cases):
+        for k in range(arg_first, n_cases):
             rng = np.random.default_rng([seed, k])
             case = draw_case(rng)
             s = int(rng.integers(2**31))
@@ -197,7 +203,7 @@ def main() -> None:
         from tests.diagnose.independent_wheel import DESIGNS
         designs = tuple(sys.argv[sys.argv.index("--only") + 1].split(",")) if "--only" in sys.argv \
             else DESIGNS + ("two-wheels",)
-        designs_main(n_cases, seed, out, designs)
+        designs_main(n_cases, seed, out, designs, arg("--first", 0))
         return
     rows = []
     for k in range(n_cases):

@@ -11,8 +11,8 @@ Run: nice -n 10 python benchmarks/diagnose_rates.py OUT.jsonl --nulls 60 --effec
      --design NAME: the testbed campaign of independent_wheel.DESIGNS, default "issue")
 Each line also keeps every candidate's gate figures (p_adj, held-out gain, active folds,
 delta BIC), so a change of the gates can be re-scored on the same replicates
-(``--summary FILE --gates GAIN,SHARE,BIC``: the first-step verdict the engine's selection
-rule gives with those gate values).
+(``--summary FILE --gates GAIN,SHARE,BIC[,ALPHA]``: the first-step verdict the engine's
+selection rule gives with those gate values).
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def redecide(row: dict, gain: float, share: float, bic: float, alpha: float = 0.
     return "missing-effect", max(passing, key=lambda c: c["gain"])["name"]
 
 
-def summary(rows: list[dict], gates: tuple[float, float, float] | None = None) -> str:
+def summary(rows: list[dict], gates: tuple[float, ...] | None = None) -> str:
     if gates is not None:
         rows = [dict(r, **dict(zip(("verdict", "effect"), redecide(r, *gates))))
                 for r in rows if "candidates" in r]
