@@ -11,8 +11,8 @@ Run: nice -n 10 python benchmarks/diagnose_rates.py OUT.jsonl --nulls 60 --effec
      --design NAME: the testbed campaign of independent_wheel.DESIGNS, default "issue")
 Each line also keeps every candidate's gate figures (p_adj, held-out gain, active folds,
 delta BIC), so a change of the gates can be re-scored on the same replicates
-(``--summary FILE --gates GAIN,SHARE,BIC[,ALPHA]``: the first-step verdict the engine's
-selection rule gives with those gate values).
+(``--summary FILE --gates GAIN,SHARE,BIC[,ALPHA[,BIG_GAIN,SHARE_BIG]]``: the first-step
+verdict the engine's selection rule gives with those gate values).
 """
 
 from __future__ import annotations
@@ -29,17 +29,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 DURATION_S = 10.0   # per run (8 runs, 10 Hz: 800 samples)
 
 
-def redecide(row: dict, gain: float, share: float, bic: float, alpha: float = 0.05) -> tuple[str, str | None]:
+def redecide(row: dict, gain: float, share: float, bic: float, alpha: float = 0.05,
+             big_gain: float = math.inf, share_big: float = 0.5) -> tuple[str, str | None]:
     """The first-step verdict under other gate values, from the recorded candidate figures
-    (engine.screen's gates, the largest held-out gain of those passing; an unexplained-structure
-    verdict of the black box is kept as recorded)."""
+    (engine.screen's gates, fold share ``share_big`` above a gain of ``big_gain``, the largest
+    held-out gain of those passing; an unexplained-structure verdict of the black box is kept
+    as recorded, and the black box is not re-run on the model a changed choice leaves)."""
     if row["verdict"] == "unexplained-structure":
         return row["verdict"], row["effect"]
     passing = []
     for c in row.get("candidates", []):
         if c["test"] == "not-testable":
             continue
-        need = max(3, math.ceil(share * c["folds_active"]))
+        need = max(3, math.ceil((share_big if c["gain"] > big_gain else share) * c["folds_active"]))
         if (c["p_adj"] < alpha and c["gain"] > gain and c["folds_active"] >= 3
                 and c["folds_improved_active"] >= need and c["dbic"] < bic):
             passing.append(c)

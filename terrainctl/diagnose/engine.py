@@ -41,6 +41,11 @@ ALPHA = 0.05
 # noisy slip and sinkage), 2.5 % none, while every planted effect gains >= 3 %.
 MIN_GAIN = 0.025
 FOLD_SHARE = 0.75        # ... and better in at least this share of folds (6 of 8)
+# ... or in half of them when the held-out gain exceeds 15 %: an effect that acts mainly in a
+# few runs (rate-dependent shear at the slowest and fastest carriage speeds) improves those a
+# lot and leaves the rest at noise level (a 27 % gain in 4 of 7 folds). On 131 independent
+# null campaigns no candidate gained more than 10 % (docs/diagnose.md, independent simulator).
+BIG_GAIN, FOLD_SHARE_BIG = 0.15, 0.5
 ACTIVE_RMS = 0.25        # a fold 'sees' an effect whose term moves it by 0.25 noise sd (RMS)
 MIN_ACTIVE_FOLDS = 3
 BIC_GATE = -10.0         # secondary gate
@@ -410,7 +415,8 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
             fails.append(f"score test p_adj {p:.3g} >= {ALPHA}")
         if not (c.heldout_gain > MIN_GAIN):
             fails.append(f"held-out gain {100 * c.heldout_gain:.1f} % <= {100 * MIN_GAIN:.1f} %")
-        need = max(MIN_ACTIVE_FOLDS, math.ceil(FOLD_SHARE * c.folds_active))
+        share = FOLD_SHARE_BIG if c.heldout_gain > BIG_GAIN else FOLD_SHARE
+        need = max(MIN_ACTIVE_FOLDS, math.ceil(share * c.folds_active))
         if c.folds_active < MIN_ACTIVE_FOLDS or c.folds_improved_active < need:
             fails.append(f"better in {c.folds_improved_active} of {c.folds_active} folds where it "
                          f"acts (need {need})")
