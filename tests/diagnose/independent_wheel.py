@@ -10,6 +10,9 @@ Only the Log container is used, to hand the samples to the tool as a real log wo
 issue 11 (n 0.3-1.6, c 0.2-10 kPa, phi 15-40 deg, k 5-40 mm, c1 0.3-0.5, c2 0.1-0.4, white and
 AR(1) noise); ``simulate_case`` makes the log, with an optional hidden bulldozing resistance
 sized to change the RMS drawbar pull by ``effect_size`` (0.10: the issue's 10 %).
+``with_design`` runs a drawn case as another testbed campaign (runs at several carriage
+speeds, a load swing within runs): what each campaign makes identifiable is measured by
+benchmarks/diagnose_power.py --designs.
 """
 
 from __future__ import annotations
