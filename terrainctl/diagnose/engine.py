@@ -43,7 +43,7 @@ MIN_GAIN = 0.025
 FOLD_SHARE = 0.75        # ... and better in at least this share of folds (6 of 8)
 # ... or in half of them when the held-out gain exceeds 15 %: an effect that acts mainly in a
 # few runs (rate-dependent shear at the slowest and fastest carriage speeds) improves those a
-# lot and leaves the rest at noise level (a 27 % gain in 4 of 7 folds). On 131 independent
+# lot and leaves the rest at noise level (a 27 % gain in 4 of 7 folds). On 200 independent
 # null campaigns no candidate gained more than 10 % (docs/diagnose.md, independent simulator).
 BIG_GAIN, FOLD_SHARE_BIG = 0.15, 0.5
 ACTIVE_RMS = 0.25        # a fold 'sees' an effect whose term moves it by 0.25 noise sd (RMS)
