@@ -315,8 +315,8 @@ def run_selftest(model: str, replicates: int = 5, seed: int = 0,
                                                       else list(SOIL_PLANTS))
     notes = []
     if model == "drawbar":
-        notes.append("drawbar form: K1..K3 absorb bulldozing and the form's approximation error "
-                     "shows up as proxies; a high false-alarm rate here is the finding")
+        notes.append("drawbar form: the calibrated K1..K3 absorb bulldozing (and slip-sinkage), "
+                     "so the form cannot recover it; use --model soil for that physics")
 
     def case(s: int, plant: str | None) -> tuple[list[Log], dict]:
         return _mcr_case(s, plant) if model == "mcr" else _soil_case(s, plant, model)
