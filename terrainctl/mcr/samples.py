@@ -53,11 +53,6 @@ def _speed_channel(log: Log) -> Channel | None:
     return None
 
 
-# longest gyro averaging window [s]: passes turn manoeuvres (<= 2 Hz, attenuation < 0.7 %)
-# and still averages out vibration ripple above ~20 Hz
-RATE_WINDOW_MAX = 0.05
-
-
 def _window_integral(t: np.ndarray, v: np.ndarray, good: np.ndarray, x: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray]:
     """(integral of the linear interpolant of v, length covered) from t[0] to x over the good
@@ -83,19 +78,12 @@ def _rate_at(gyro: Channel, tc: np.ndarray) -> np.ndarray:
     gyro vibration ripple). The average comes from the exact running integral at the window
     edges: counting the samples inside an inclusive window took one more on one side whenever
     the stamps fell on the gyro grid (floating-point rounding), a half-period time offset.
-    Gyro gaps and non-finite samples are left out of the window, not bridged.
-    The window is at most RATE_WINDOW_MAX long: a current sample taken at an instant (most
-    drivers publish the latest reading) pairs with the instantaneous rate, and a box as long
-    as a 6.5 Hz current period attenuates a 1 Hz turn by 4 %, a bias that grows along a VFR
-    sweep and that diagnose took for temperature-torque on a null (selftest seed 10002)."""
+    Gyro gaps and non-finite samples are left out of the window, not bridged."""
     om = resample(gyro, tc)
     if tc.size < 2 or gyro.t.size < 2:
         return om
     dtc = float(np.median(np.diff(tc)))
     if not np.isfinite(gyro.rate_hz) or gyro.rate_hz * dtc < 3.0:
-        return om
-    dtc = min(dtc, RATE_WINDOW_MAX)
-    if gyro.rate_hz * dtc < 3.0:
         return om
     t, v = gyro.t, gyro.v.astype(np.float64)
     dt = np.diff(t)

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from terrainctl.log import Channel
-from terrainctl.mcr.samples import RATE_WINDOW_MAX, _rate_at
+from terrainctl.mcr.samples import _rate_at
 
 # (gyro Hz, current Hz) pairs whose current period is a whole number of gyro periods, so that
 # with phase 0 every window edge falls on a gyro stamp: the case rounding used to break.
@@ -51,16 +51,11 @@ def test_a_sinusoid_gets_the_box_filtered_value(rates, freq, amp, phase):
     w = 2.0 * math.pi * freq
     gyro = Channel("omega", "rad/s", tg, amp * np.sin(w * tg), "")
     got = _rate_at(gyro, tc)
-    h = min(1.0 / cur_hz, RATE_WINDOW_MAX)
-    if gyro_hz * h < 3.0:
-        # too few gyro samples in the capped window: linear interpolation, error <= dt^2/8 A w^2
-        want = amp * np.sin(w * tc)
-        tol = (1.0 / gyro_hz) ** 2 * amp * w * w / 8.0 + 1e-12
-    else:
-        # mean of A sin(w t) over [tc - h/2, tc + h/2] = A sin(w tc) sinc(w h / 2)
-        want = amp * np.sin(w * tc) * math.sin(w * h / 2) / (w * h / 2)
-        # trapezoid rule on the gyro samples: error <= dt^2 / 12 max|f''| = dt^2 A w^2 / 12
-        tol = (1.0 / gyro_hz) ** 2 * amp * w * w / 12.0 + 1e-12
+    h = 1.0 / cur_hz
+    # mean of A sin(w t) over [tc - h/2, tc + h/2] = A sin(w tc) sinc(w h / 2)
+    want = amp * np.sin(w * tc) * math.sin(w * h / 2) / (w * h / 2)
+    # trapezoid rule on the gyro samples: error <= dt^2 / 12 max|f''| = dt^2 A w^2 / 12
+    tol = (1.0 / gyro_hz) ** 2 * amp * w * w / 12.0 + 1e-12
     assert np.all(np.abs(got - want) <= tol)
 
 
@@ -77,10 +72,7 @@ def test_the_average_is_continuous_in_the_stamps(rates, seed):
     eps = 1e-9 / gyro_hz
     lo, mid, hi = (_rate_at(gyro, tc + d) for d in (-eps, 0.0, eps))
     # |d mean / d t| <= 2 max|v| / h for a window of length h
-    h = min(1.0 / cur_hz, RATE_WINDOW_MAX)
-    if gyro_hz * h < 3.0:
-        h = 1.0 / gyro_hz      # interpolated: the interpolant's slope is <= 2 max|v| gyro_hz
-    bound = 2.0 * np.max(np.abs(gyro.v)) / h * eps + 1e-12
+    bound = 2.0 * np.max(np.abs(gyro.v)) * cur_hz * eps + 1e-12
     assert np.all(np.abs(lo - mid) <= bound) and np.all(np.abs(hi - mid) <= bound)
 
 
@@ -105,15 +97,3 @@ def test_slow_gyro_is_interpolated():
     gyro = Channel("omega", "rad/s", tg, 0.5 * tg, "")
     tc = np.arange(1.0, 9.0, 0.05)
     assert np.allclose(_rate_at(gyro, tc), 0.5 * tc)
-
-
-def test_a_slow_current_sample_pairs_with_a_short_window():
-    """A 6.5 Hz current (a Husky) on a 100 Hz gyro: the window is capped, so a 1 Hz turn loses
-    well under 1 % (a whole-period box would lose 4 %, a bias along a VFR sweep)."""
-    tg = _stamps(100.0, 0.0, 12.0)
-    tc = np.arange(1.0, 11.0, 1.0 / 6.5)
-    w = 2.0 * math.pi * 1.0
-    gyro = Channel("omega", "rad/s", tg, np.sin(w * tg), "")
-    got = _rate_at(gyro, tc)
-    gain = float(np.dot(got, np.sin(w * tc)) / np.dot(np.sin(w * tc), np.sin(w * tc)))
-    assert 0.993 < gain <= 1.0 + 1e-9
