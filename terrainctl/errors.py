@@ -8,6 +8,9 @@ Exit code table (documented in docs/cli.md):
 
 from __future__ import annotations
 
+import contextlib
+from typing import Any, Iterator
+
 EXIT_OK = 0
 EXIT_INTERNAL = 1
 EXIT_USAGE = 2
@@ -43,6 +46,31 @@ class Interrupted(BaseException):
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
         self.exit_code = 128 + signum
+
+
+@contextlib.contextmanager
+def interrupts_redelivered() -> Iterator[None]:
+    """Inside, an Interrupted that the interpreter could not raise (the signal handler ran in
+    a callback the interpreter calls for itself, such as an import lock's weakref callback or a
+    finalizer, where an exception is printed as "Exception ignored" and dropped) is not lost:
+    the same signal is sent again from a helper thread, and the main thread takes it at its
+    next ordinary step."""
+    import os
+    import sys
+    import threading
+    default_hook = sys.unraisablehook
+
+    def _hook(info: Any) -> None:
+        exc = info.exc_value
+        if isinstance(exc, Interrupted):
+            threading.Timer(0.01, os.kill, (os.getpid(), exc.signum)).start()
+        else:
+            default_hook(info)
+    sys.unraisablehook = _hook
+    try:
+        yield
+    finally:
+        sys.unraisablehook = default_hook
 
 
 class InputError(TerrainctlError):

@@ -17,7 +17,7 @@ from collections import deque
 from multiprocessing.connection import Connection, wait
 from typing import Any, Callable, Iterator
 
-from ..errors import Interrupted, UsageError
+from ..errors import Interrupted, UsageError, interrupts_redelivered
 from .plan import Job
 from .worker import FAILED, base_record, run_job, warm_up
 
@@ -58,18 +58,23 @@ def _worker_main(conn: Connection) -> None:
     signal.signal(signal.SIGTERM, _raise)
     signal.signal(signal.SIGHUP, _raise)
     try:
-        _pool_worker_init()
-        while True:
-            try:
-                msg = conn.recv()
-            except (EOFError, OSError):
-                return
-            if msg is None:         # the parent's "no more jobs"
-                return
-            job, force = msg
-            conn.send(run_job(job, force))
+        with interrupts_redelivered():
+            _worker_loop(conn)
     except Interrupted as exc:
         os._exit(exc.exit_code)
+
+
+def _worker_loop(conn: Connection) -> None:
+    _pool_worker_init()
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return
+        if msg is None:         # the parent's "no more jobs"
+            return
+        job, force = msg
+        conn.send(run_job(job, force))
 
 
 class _Worker:

@@ -19,7 +19,7 @@ from typing import Any, Iterator, Optional
 
 import typer
 
-from ..errors import Interrupted, TerrainctlError, UsageError
+from ..errors import Interrupted, TerrainctlError, UsageError, interrupts_redelivered
 from .app import app
 from .common import _printable, handle_errors, info, to_jsonable
 
@@ -200,7 +200,8 @@ def _stopping_signals() -> Iterator[None]:
         raise Interrupted(signum)
     old = {sig: signal.signal(sig, _raise) for sig in _STOP_SIGNALS}
     try:
-        yield
+        with interrupts_redelivered():
+            yield
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
