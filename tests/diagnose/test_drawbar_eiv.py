@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pandas as pd
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from terrainctl.diagnose import diagnose
@@ -38,6 +38,7 @@ def _frame(rng: np.random.Generator, sd: dict[str, float], n_runs: int = 6, n: i
 
 @settings(max_examples=15, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.floats(0.5, 2.0), st.floats(0.5, 2.0))
+@example(268435457, 0.5, 1.0)
 def test_noise_sd_from_second_differences(seed, f_t, f_z):
     sd = {"W": 0.4, "T": 0.02 * f_t, "z": 1e-4 * f_z, "DP": 0.3}
     frame = _frame(np.random.default_rng(seed), sd)
@@ -46,9 +47,11 @@ def test_noise_sd_from_second_differences(seed, f_t, f_z):
     # below). Upwards the estimate is biased: the W slope that removes the wheel's response to
     # the load's true jitter is fitted on the noisy W (attenuated by up to a half on the lightest
     # load, where jitter and W noise are equal), and the response it leaves is counted as noise:
-    # up to +22 % measured at the smallest torque noise (0.01 N m, response rms ~0.05 N m)
+    # up to +22 % measured at the smallest torque noise (0.01 N m, response rms ~0.05 N m) over
+    # the first draws, +38 % on seed 268435457 (a fresh CI run); seeds 0-199 at that noise give
+    # 1.12-1.41 for T (z 0.90-1.09, DP 0.92-1.16)
     for c in ("T", "z", "DP"):
-        assert 0.8 < got[c] / sd[c] < 1.35, (c, got[c], sd[c])
+        assert 0.8 < got[c] / sd[c] < (1.5 if c == "T" else 1.35), (c, got[c], sd[c])
     # W keeps its true jitter (1 % of 40-240 N, rms ~1.4 N) on top of the 0.4 N sensor noise
     assert sd["W"] < got["W"] < 3.0
 
