@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-HEAVY = ("numpy", "pandas", "scipy", "matplotlib", "sklearn")
+HEAVY = ("numpy", "pandas", "scipy", "matplotlib", "sklearn", "numba")
 PROBE = """
 import json, sys
 sys.argv = ["terrainctl", *json.loads(sys.argv[1])]
@@ -42,7 +42,7 @@ def test_info_imports_only_what_reading_needs(tmp_path):
     write_log(log, p, "mcap")
     mods = _modules(["info", "--json", str(p)])
     assert "numpy" in mods
-    assert not mods & {"pandas", "scipy", "matplotlib", "sklearn"}
+    assert not mods & {"pandas", "scipy", "matplotlib", "sklearn", "numba"}
 
 
 def test_lazy_root_help_equals_the_fully_imported_help():

@@ -33,77 +33,38 @@ import numpy as np
 
 from .wong_reece import ContactSums, _gauss, contact_sums
 
-# Samples per block of the derivative pass (its temporaries stay in cache).
-CHUNK = 512
+# Samples per block of the derivative pass (its node arrays stay in cache).
+CHUNK = 2048
 SUMS = ("s_cos", "s_sin", "e_sin", "es_sin", "e_cos", "es_cos", "e", "es")
 DIRECTIONS = ("theta1", "theta_m", "n", "k")
 
 
 def _dsums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray, n: np.ndarray,
-                kk: np.ndarray, thm: np.ndarray, r: float, nodes: int) -> np.ndarray:
+                kk: np.ndarray, c1: np.ndarray, c2: np.ndarray, r: float, nodes: int) -> np.ndarray:
     """(4 directions, 8 sums, samples): d sums / d (theta1 at fixed theta_m, theta_m, n, k).
 
-    The rear stress angle theta1 - x (theta1 - theta_m) is the front node of the mirrored x
-    (the rule is symmetric), so its cosine, sine and the stress shape come from the front half.
-    The node derivatives of theta_m and theta1 are constant vectors over the nodes, so the
-    terms where only the nodes move (X d cos th, X d sin th) are matrix products with them."""
+    Per node, with dth, dg, da the node's, its weight's and its stress angle's derivative in
+    the direction and d1 = d theta1 (1 for theta1, 0 for theta_m):
+    d s = n s / (cos a - cos theta1) (d1 sin theta1 - sin a da), d j = r_s (d1 - dth) -
+    r (1 - i)(d1 cos theta1 - cos th dth), d E = e^(-j/k) dj / k; each sum X cos th (X sin th)
+    moves by dX cos th - X sin th dth (dX sin th + X cos th dth). In n only s moves (d s = s ln
+    (cos a - cos theta1)), in k only E (d E = -e^(-j/k) j / k^2). The node loop is compiled
+    (kernels.sum_derivatives); the power, logarithm and exponential are numpy's SIMD loops.
+    Arguments: C-contiguous float64 arrays (theta_m = clip((c1 + c2 i) theta1, theta2, theta1))."""
+    from . import kernels
+
     x, w = _gauss(nodes)
-    m = x.size
-    zero = np.zeros(m)
-    front = thm[:, None] + (th1 - thm)[:, None] * x[None, :]
-    rear = th2[:, None] + (thm - th2)[:, None] * x[None, :]
-    th = np.concatenate([rear, front], axis=1)
-    g = np.concatenate([(thm - th2)[:, None] * w[None, :], (th1 - thm)[:, None] * w[None, :]], axis=1)
-    C, Sn = np.cos(th), np.sin(th)
-    sin_a = np.concatenate([Sn[:, m:][:, ::-1], Sn[:, m:]], axis=1)
-    arg_f = np.maximum(C[:, m:] - np.cos(th1)[:, None], 0.0)
-    pos_f = arg_f > 0
-    safe_f = np.where(pos_f, arg_f, 1.0)
-    S_f = np.where(pos_f, safe_f ** (n[0] if np.all(n == n[0]) else n[:, None]), 0.0)
-    L_f = np.where(pos_f, np.log(safe_f), 0.0)
-    S, safe, L = (np.concatenate([a[:, ::-1], a], axis=1) for a in (S_f, safe_f, L_f))
-    dS_darg = n[:, None] * S / safe
-    jd = rs[:, None] * (th1[:, None] - th) - r * (1.0 - i)[:, None] * (np.sin(th1)[:, None] - Sn)
-    Ex = np.exp(-jd / kk[:, None])
-    E = 1.0 - Ex
-    P, Q = g * S, g * E
-    R = P * E
-    # per-direction node derivatives (theta1 at fixed theta_m; theta_m): dth, dg, da, d1
-    geo = (
-        (np.concatenate([zero, x]), np.concatenate([zero, w]), np.concatenate([1.0 - x, x]), 1.0),
-        (np.concatenate([x, 1.0 - x]), np.concatenate([w, -w]), np.concatenate([x, 1.0 - x]), 0.0),
-    )
-    dth_all = np.stack([geo[0][0], geo[1][0]], axis=1)                  # (2m, 2)
-    # sum X dC = -(X sin th) . dth, sum X dSn = (X cos th) . dth, for X = P, Q, R
-    moved = np.stack([P * Sn, P * C, Q * Sn, Q * C, R * Sn, R * C]) @ dth_all   # (6, s, 2)
-    node = {"PdC": -moved[0], "PdSn": moved[1], "QdSn": moved[3], "QdC": -moved[2],
-            "RdSn": moved[5], "RdC": -moved[4]}
-    out = np.empty((4, 8, th1.size))
-    dot = lambda u, v: np.einsum("ij,ij->i", u, v)  # noqa: E731
-    ones = np.ones(2 * m)           # row sums by BLAS: half the time of .sum(axis=1)
-    sin1, cos1 = np.sin(th1)[:, None], np.cos(th1)[:, None]
-    ri = r * (1.0 - i)[:, None]
-    for q, (dth, dg, da, d1) in enumerate(geo):
-        dth2 = dth[None, :]
-        dS = dS_darg * (d1 * sin1 - sin_a * da[None, :])
-        dj = rs[:, None] * (d1 - dth2) - ri * (d1 * cos1 - C * dth2)
-        dE = Ex * dj / kk[:, None]
-        dP = dg[None, :] * S + g * dS
-        dQ = dg[None, :] * E + g * dE
-        dR = dP * E + P * dE
-        out[q] = [dot(dP, C) + node["PdC"][:, q], dot(dP, Sn) + node["PdSn"][:, q],
-                  dot(dQ, Sn) + node["QdSn"][:, q], dot(dR, Sn) + node["RdSn"][:, q],
-                  dot(dQ, C) + node["QdC"][:, q], dot(dR, C) + node["RdC"][:, q],
-                  dQ @ ones, dR @ ones]
-    # n: only s moves; k: only E moves
-    dP = P * L
-    dR = dP * E
-    out[2] = [dot(dP, C), dot(dP, Sn), np.zeros(th1.size), dot(dR, Sn), np.zeros(th1.size),
-              dot(dR, C), np.zeros(th1.size), dR @ ones]
-    dQ = g * (-Ex * jd / (kk * kk)[:, None])
-    dR = S * dQ
-    out[3] = [np.zeros(th1.size), np.zeros(th1.size), dot(dQ, Sn), dot(dR, Sn), dot(dQ, C),
-              dot(dR, C), dQ @ ones, dR @ ones]
+    m, s = x.size, th1.size
+    sin_t, cos_t, wt, arg = (np.empty((s, 2 * m)) for _ in range(4))
+    base = np.empty((s, m))
+    kernels.node_geometry(th1, i, th2, rs, kk, c1, c2, r, x, w, sin_t, cos_t, wt, base, arg)
+    pos = base > 0
+    shape = np.power(base, n[0] if np.all(n == n[0]) else n[:, None])
+    logb = np.log(np.where(pos, base, 1.0))
+    ex = np.exp(arg)
+    out = np.empty((4, 8, s))
+    kernels.sum_derivatives(sin_t, cos_t, wt, shape, base, logb, arg, ex, th1, i, rs, kk, n,
+                            r, x, w, out)
     return out
 
 
@@ -112,19 +73,21 @@ def contact_sum_derivatives(theta1: Any, slip: Any, radius: float, c1: float, c2
                             nodes: int = 8) -> tuple[dict[str, dict[str, np.ndarray]], np.ndarray]:
     """{direction: {sum name: d sum}} for directions theta1 (theta_m held), theta_m, n, k, and
     theta_m = clip((c1 + c2 i) theta1, theta2, theta1) itself (1-D samples)."""
-    th1 = np.atleast_1d(np.asarray(theta1, dtype=np.float64))
+    th1 = np.array(np.atleast_1d(np.asarray(theta1, dtype=np.float64)))
     size = th1.size
-    i = np.broadcast_to(np.asarray(slip, dtype=np.float64), (size,))
-    rs = np.broadcast_to(np.asarray(radius if shear_radius is None else shear_radius,
-                                    dtype=np.float64), (size,))
-    th2 = np.full(size, float(theta2))
-    nn, kk = np.full(size, float(n)), np.full(size, float(k))
+
+    def flat(a: Any) -> np.ndarray:     # a fresh C-contiguous copy, as contact_sums passes
+        return np.array(np.broadcast_to(np.asarray(a, dtype=np.float64), (size,)))
+
+    i = flat(slip)
+    rs = flat(radius if shear_radius is None else shear_radius)
+    th2, nn, kk, cc1, cc2 = (flat(float(v)) for v in (theta2, n, k, c1, c2))
     thm = np.clip((c1 + c2 * i) * th1, th2, th1)
     out = np.empty((4, 8, size))
     for lo in range(0, size, CHUNK):
         sl = slice(lo, min(lo + CHUNK, size))
-        out[:, :, sl] = _dsums_flat(th1[sl], i[sl], th2[sl], rs[sl], nn[sl], kk[sl], thm[sl],
-                                    float(radius), nodes)
+        out[:, :, sl] = _dsums_flat(th1[sl], i[sl], th2[sl], rs[sl], nn[sl], kk[sl], cc1[sl],
+                                    cc2[sl], float(radius), nodes)
     return {d: dict(zip(SUMS, out[q])) for q, d in enumerate(DIRECTIONS)}, thm
 
 

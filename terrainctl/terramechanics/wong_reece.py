@@ -20,7 +20,8 @@ the DP integral: it must not be added again.
 
 Integrals use fixed Gauss–Legendre quadrature on each of [theta2, theta_m] and [theta_m,
 theta1] separately (the stress has a kink at theta_m), vectorised over samples: every argument
-broadcasts against the others, so soil parameters may be per-sample arrays (used by fits).
+broadcasts against the others, so soil parameters may be per-sample arrays (used by fits). The
+loops over samples x nodes are compiled (kernels.py, numba); this module calls them.
 """
 
 from __future__ import annotations
@@ -149,7 +150,9 @@ def contact_sums(theta1: Any, slip: Any, wheel: Wheel, c1: Any, c2: Any, n: Any,
     size = int(np.prod(shape))
 
     def flat(a: Any) -> np.ndarray:
-        return np.broadcast_to(np.asarray(a, dtype=np.float64), shape).reshape(size)
+        # a fresh writable C-contiguous copy: the compiled kernels then meet one array type
+        # (broadcast or read-only views would each compile a variant of their own)
+        return np.array(np.broadcast_to(np.asarray(a, dtype=np.float64), shape).reshape(size))
 
     r, b = float(wheel.radius), float(wheel.width)
     th1, i, th2 = flat(theta1), flat(slip), flat(theta2)
@@ -159,8 +162,8 @@ def contact_sums(theta1: Any, slip: Any, wheel: Wheel, c1: Any, c2: Any, n: Any,
     x, w = _gauss(nodes)
     # Blocks of CHUNK samples keep the (samples x nodes) arrays in cache, and they live in one
     # workspace for the whole call (written in place): with fresh temporaries per block, 512
-    # samples were fastest, with the workspace 2048 (10.7 ms per 10 000 samples, 8 nodes,
-    # against 12.9 ms before).
+    # samples were fastest, with the workspace 2048 (numpy node loops: 10.7 ms per 10 000
+    # samples, 8 nodes, against 12.9 ms before; compiled node loops: 2.1-2.4 ms).
     work = np.empty((_WORK_ARRAYS, min(CHUNK, size), 2 * x.size))
     for lo in range(0, size, CHUNK):
         sl = slice(lo, min(lo + CHUNK, size))
@@ -197,7 +200,7 @@ def forces_from_sums(sums: ContactSums, k_c: Any, k_phi: Any, c: Any, phi: Any,
     return W.reshape(shape), T.reshape(shape), DP.reshape(shape)
 
 
-_WORK_ARRAYS = 6
+_WORK_ARRAYS = 5
 
 
 def _sums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray, n: np.ndarray,
@@ -210,45 +213,23 @@ def _sums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray, 
 
     Rear nodes [theta2, theta_m] and front nodes [theta_m, theta1] share one (block, 2m) grid.
     The rear stress is the front's law at the mapped angle theta1 - x (theta1 - theta_m), which
-    is the front node of the mirrored x: the stress shape is computed on the front half only."""
+    is the front node of the mirrored x: the stress shape is computed on the front half only.
+    The node loops are compiled (kernels.py); the power and expm1 between them are numpy's,
+    which are SIMD loops here (faster than the compiled scalar calls)."""
+    from . import kernels
+
     m, s = x.size, th1.size
     if work is None or work.shape[1] < s:
         work = np.empty((_WORK_ARRAYS, s, 2 * m))
-    th, wt, cos_t, sin_t, S, E = (work[k, :s] for k in range(_WORK_ARRAYS))
-    thm = np.clip((c1 + c2 * i) * th1, th2, th1)
-    np.multiply((thm - th2)[:, None], x, out=th[:, :m])
-    th[:, :m] += th2[:, None]
-    np.multiply((th1 - thm)[:, None], x, out=th[:, m:])
-    th[:, m:] += thm[:, None]
-    np.multiply((thm - th2)[:, None], w, out=wt[:, :m])
-    np.multiply((th1 - thm)[:, None], w, out=wt[:, m:])
-    np.cos(th, out=cos_t)
-    np.sin(th, out=sin_t)
-    front = S[:, m:]
-    np.subtract(cos_t[:, m:], np.cos(th1)[:, None], out=front)
-    np.maximum(front, 0.0, out=front)
+    sin_t, cos_t, wt, arg = (work[k, :s] for k in range(4))
+    base = work[4].reshape(-1)[:s * m].reshape(s, m)
+    kernels.node_geometry(th1, i, th2, rs, kk, c1, c2, r, x, w, sin_t, cos_t, wt, base, arg)
     # One exponent for all samples is the usual case, and a scalar power is ~3x faster.
-    np.power(front, n[0] if np.all(n == n[0]) else n[:, None], out=front)
-    S[:, :m] = front[:, ::-1]
-    S *= wt                                           # S: w s
-    # shear displacement j = r_s (theta1 - th) - r (1 - i)(sin theta1 - sin th), E = 1 - e^(-j/k)
-    np.subtract(th1[:, None], th, out=E)
-    E *= rs[:, None]
-    np.subtract(np.sin(th1)[:, None], sin_t, out=th)  # th no longer needed
-    th *= (r * (1.0 - i))[:, None]
-    E -= th
-    np.divide(E, -kk[:, None], out=E)
-    np.expm1(E, out=E)
-    np.negative(E, out=E)
-    wt *= E                                           # wt: w E
-    np.multiply(S, E, out=th)                         # th: w s E
-    dot = lambda a, c: np.einsum("ij,ij->i", a, c)  # noqa: E731
-    if load_only:
-        return np.stack([dot(S, cos_t), dot(wt, sin_t), dot(th, sin_t)])
-    # row sums as a product with ones (BLAS): half the time of .sum(axis=1) on these blocks
-    ones = np.ones(2 * m)
-    return np.stack([dot(S, cos_t), dot(S, sin_t), dot(wt, sin_t), dot(th, sin_t),
-                     dot(wt, cos_t), dot(th, cos_t), wt @ ones, th @ ones])
+    np.power(base, n[0] if np.all(n == n[0]) else n[:, None], out=base)
+    np.expm1(arg, out=arg)
+    out = np.empty((3 if load_only else 8, s))
+    kernels.weighted_sums(sin_t, cos_t, wt, base, arg, load_only, out)
+    return out
 
 
 THETA1_MIN = 1e-5      # rad: below this the wheel is on rigid ground for every practical load

@@ -1,9 +1,11 @@
 """The speed paths of the soil model give the same numbers as the plain ones.
 
-The contact-sum kernel (wong_reece._sums_flat) works in place in a workspace over blocks of
-samples and takes the rear stress from the mirrored front nodes; here it is checked against
-the Gauss-Legendre sums written out node by node, over the issue's soil family, across block
-boundaries. The evaluation cache of WongReeceModel must hand back exactly what a fresh model
+The contact-sum kernel (wong_reece._sums_flat, compiled node loops in kernels.py with
+polynomial sine and cosine) works in place in a workspace over blocks of samples and takes the
+rear stress from the mirrored front nodes; here it is checked against the Gauss-Legendre sums
+written out node by node with the libm, over the issue's soil family, across block boundaries
+and past the polynomials' range, and at a high order against the integrals by adaptive
+quadrature (scipy.quad). The evaluation cache of WongReeceModel must hand back exactly what a fresh model
 computes, never a neighbour's result, and read-only arrays.
 """
 
@@ -15,6 +17,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import integrate
 
 from terrainctl.terramechanics import wong_reece as wr
 from terrainctl.terramechanics.model import EvaluationCache, WongReeceModel
@@ -79,6 +82,56 @@ def test_kernel_matches_the_plain_sums_across_blocks(p, size):
     w_load, t_none, dp_none = wr.forces_from_sums(load, 0.0, 2e6, 1500.0, 0.5)
     np.testing.assert_array_equal(w_load, w_full)
     assert t_none is None and dp_none is None
+
+
+def test_kernel_past_the_polynomial_range_matches_the_plain_sums():
+    """Entry angles beyond kernels.POLY_RANGE take the libm sine and cosine."""
+    from terrainctl.terramechanics.kernels import POLY_RANGE
+    th1 = np.array([0.3, POLY_RANGE + 0.05, 2.0])
+    slip = np.array([0.2, 0.3, -0.1])
+    got = wr.contact_sums(th1, slip, WHEEL, 0.4, 0.2, 0.9, 0.02, nodes=8)
+    for j in range(th1.size):
+        ref = _plain_sums(th1[j], slip[j], 0.4, 0.2, 0.9, 0.02, 0.1, 0.1, 8)
+        scale = max(abs(v) for v in ref.values())
+        for name in SUMS:
+            assert abs(getattr(got, name)[j] - ref[name]) <= 1e-12 * scale, (name, j)
+
+
+def _quad_sums(th1: float, i: float, c1: float, c2: float, n: float, k: float,
+               r: float) -> dict[str, float]:
+    """The eight integrals by adaptive quadrature, from the equations (methods.md 2.1)."""
+    thm = min(max((c1 + c2 * i) * th1, 0.0), th1)
+
+    def s(th: float) -> float:
+        a = th if th >= thm else th1 - (th1 - thm) * (th / thm if thm > 0 else 0.0)
+        return max(math.cos(a) - math.cos(th1), 0.0) ** n
+
+    def e(th: float) -> float:
+        return 1 - math.exp(-(r * (th1 - th) - r * (1 - i) * (math.sin(th1) - math.sin(th))) / k)
+
+    forms = {"s_cos": lambda t: s(t) * math.cos(t), "s_sin": lambda t: s(t) * math.sin(t),
+             "e_sin": lambda t: e(t) * math.sin(t), "es_sin": lambda t: s(t) * e(t) * math.sin(t),
+             "e_cos": lambda t: e(t) * math.cos(t), "es_cos": lambda t: s(t) * e(t) * math.cos(t),
+             "e": e, "es": lambda t: s(t) * e(t)}
+    return {name: integrate.quad(f, 0.0, thm, limit=200, epsabs=1e-15)[0]
+            + integrate.quad(f, thm, th1, limit=200, epsabs=1e-15)[0] for name, f in forms.items()}
+
+
+@settings(max_examples=15, deadline=None)
+@given(family)
+def test_kernel_at_high_order_converges_to_the_integrals(p):
+    """The stress (cos a - cos theta1)^n has an n-power singularity at theta1 and theta2, where
+    Gauss-Legendre converges like m^-(2n+2): at m = 64 and n >= 0.3, 64^-2.6 = 2e-5 of the
+    integral's scale; 1e-3 leaves room for the constant, and catches any error in the kernel's
+    geometry (a wrong node, weight or mirrored stress is off by percent)."""
+    rng = np.random.default_rng(p["seed"])
+    th1, slip = float(rng.uniform(0.05, 0.8)), float(rng.uniform(-0.2, 0.8))
+    got = wr.contact_sums(np.array([th1]), np.array([slip]), WHEEL, p["c1"], p["c2"], p["n"],
+                          p["k"], nodes=64)
+    ref = _quad_sums(th1, slip, p["c1"], p["c2"], p["n"], p["k"], 0.1)
+    scale = max(abs(v) for v in ref.values())
+    for name in SUMS:
+        assert abs(getattr(got, name)[0] - ref[name]) <= 1e-3 * scale, name
 
 
 def _inputs(seed: int, size: int = 400):

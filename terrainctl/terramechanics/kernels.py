@@ -1,0 +1,189 @@
+"""Compiled (numba) loops of the Wong–Reece contact-sum quadrature (wong_reece._sums_flat).
+
+The quadrature is split in two compiled passes with numpy's own power and expm1 in between,
+because that split measured fastest: numpy's float64 exp, expm1 and power are SIMD loops in
+this numpy (1.1, 1.8 and 4.6 ns per value) while numba calls the scalar libm for them (a
+kernel fusing everything into one loop took 5.1 ms per 10 000 samples at 8 nodes, against 2.5
+ms for the split and 10.9 ms for the numpy version). Neither numpy nor numba vectorise float64
+sin and cos here (12 ns per value in numpy), so ``node_geometry`` evaluates them as Taylor
+polynomials, a loop of multiply-adds the compiler vectorises, on angles within
++-POLY_RANGE rad, where the truncation error is below 2e-18 (the libm is used for a sample
+with an angle outside it).
+
+``cache=True`` keeps the compiled code next to this file (or in numba's user cache when that
+is not writable), so only the first process compiles (about 2 s of CPU, once). This module is
+imported by wong_reece on first use of the model, never at CLI start-up.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Largest |angle| [rad] the polynomials stand for: the 22nd-order Taylor remainder of cos and
+# the 23rd of sin at 1.6 rad are 1.3e-19 and 1.9e-18, below one ulp of the values.
+POLY_RANGE = 1.6
+
+
+# Taylor coefficients, highest order first: sin a = a + a a^2 sum_k _SIN[k] (a^2)^(9-k) (orders
+# 3..21), cos a = sum_k _COS[k] (a^2)^(11-k) (orders 0..22). Module constants (immutable tuples).
+_SIN = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(10, 0, -1))
+_COS = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(11, -1, -1))
+
+
+@njit(cache=True, inline="always")
+def _sin_cos(a: float) -> tuple[float, float]:
+    """sin a and cos a by their Taylor series to a^21 and a^22 (|a| <= POLY_RANGE), Horner in a^2."""
+    a2 = a * a
+    s = 0.0
+    for coef in _SIN:
+        s = coef + a2 * s
+    c = 0.0
+    for coef in _COS:
+        c = coef + a2 * c
+    return a + a * a2 * s, c
+
+
+@njit(cache=True)
+def node_geometry(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray,
+                  kk: np.ndarray, c1: np.ndarray, c2: np.ndarray, r: float, x: np.ndarray,
+                  w: np.ndarray, sin_t: np.ndarray, cos_t: np.ndarray, wt: np.ndarray,
+                  base: np.ndarray, arg: np.ndarray) -> None:
+    """Per sample s and node j (rear nodes 0..m-1 on [theta2, theta_m], front m..2m-1 on
+    [theta_m, theta1]; x, w the rule on [0, 1]) fill, in place:
+    sin_t, cos_t = sin th, cos th; wt = the node's weight times its interval;
+    base[s, j] = max(cos th_front_j - cos theta1, 0) (the stress shape is base^n, front only:
+    the rear stress angle is the front node of the mirrored x);
+    arg = -j/k, j = r_s (theta1 - th) - r (1 - i)(sin theta1 - sin th) (E = -expm1(arg))."""
+    m = x.size
+    for s in range(th1.size):
+        t1, t2 = th1[s], th2[s]
+        tm = min(max((c1[s] + c2[s] * i[s]) * t1, t2), t1)
+        dr, df = tm - t2, t1 - tm
+        for j in range(m):
+            wt[s, j] = dr * w[j]
+            wt[s, m + j] = df * w[j]
+        if max(abs(t1), abs(t2)) <= POLY_RANGE:
+            for j in range(m):
+                sin_t[s, j], cos_t[s, j] = _sin_cos(t2 + dr * x[j])
+                sin_t[s, m + j], cos_t[s, m + j] = _sin_cos(tm + df * x[j])
+        else:
+            for j in range(m):
+                a, b = t2 + dr * x[j], tm + df * x[j]
+                sin_t[s, j], cos_t[s, j] = math.sin(a), math.cos(a)
+                sin_t[s, m + j], cos_t[s, m + j] = math.sin(b), math.cos(b)
+        st1, ct1 = _sin_cos(t1) if abs(t1) <= POLY_RANGE else (math.sin(t1), math.cos(t1))
+        for j in range(m):
+            base[s, j] = max(cos_t[s, m + j] - ct1, 0.0)
+        rsk, ri, ik = rs[s], r * (1.0 - i[s]), -1.0 / kk[s]
+        for j in range(m):
+            arg[s, j] = (rsk * (t1 - (t2 + dr * x[j])) - ri * (st1 - sin_t[s, j])) * ik
+            arg[s, m + j] = (rsk * (t1 - (tm + df * x[j])) - ri * (st1 - sin_t[s, m + j])) * ik
+
+
+@njit(cache=True)
+def weighted_sums(sin_t: np.ndarray, cos_t: np.ndarray, wt: np.ndarray, shape: np.ndarray,
+                  em1: np.ndarray, load_only: bool, out: np.ndarray) -> None:
+    """The contact sums from node_geometry's arrays once ``shape`` = base^n (front nodes) and
+    ``em1`` = expm1(arg) = -E: out rows s_cos, s_sin, e_sin, es_sin, e_cos, es_cos, e, es
+    (wong_reece.ContactSums), or only s_cos, e_sin, es_sin when ``load_only``."""
+    m = shape.shape[1]
+    for s in range(sin_t.shape[0]):
+        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+        for j in range(2 * m):
+            sh = shape[s, m - 1 - j] if j < m else shape[s, j - m]
+            g = wt[s, j]
+            sw = g * sh
+            e = -em1[s, j]
+            ew = g * e
+            sew = sw * e
+            sn, cs = sin_t[s, j], cos_t[s, j]
+            a0 += sw * cs
+            a2 += ew * sn
+            a3 += sew * sn
+            if not load_only:
+                a1 += sw * sn
+                a4 += ew * cs
+                a5 += sew * cs
+                a6 += ew
+                a7 += sew
+        if load_only:
+            out[0, s], out[1, s], out[2, s] = a0, a2, a3
+        else:
+            out[0, s], out[1, s], out[2, s], out[3, s] = a0, a1, a2, a3
+            out[4, s], out[5, s], out[6, s], out[7, s] = a4, a5, a6, a7
+
+
+@njit(cache=True, inline="always")
+def _accumulate(acc: np.ndarray, dP: float, dQ: float, dR: float, P: float, Q: float, R: float,
+                cs: float, sn: float, dC: float, dSn: float) -> None:
+    """One node's share of the derivatives of the eight sums (order of wong_reece.ContactSums)
+    when P = w s, Q = w E, R = w s E move by dP, dQ, dR and cos th, sin th by dC, dSn."""
+    acc[0] += dP * cs + P * dC
+    acc[1] += dP * sn + P * dSn
+    acc[2] += dQ * sn + Q * dSn
+    acc[3] += dR * sn + R * dSn
+    acc[4] += dQ * cs + Q * dC
+    acc[5] += dR * cs + R * dC
+    acc[6] += dQ
+    acc[7] += dR
+
+
+@njit(cache=True)
+def sum_derivatives(sin_t: np.ndarray, cos_t: np.ndarray, wt: np.ndarray, shape: np.ndarray,
+                    base: np.ndarray, logb: np.ndarray, arg: np.ndarray, ex: np.ndarray,
+                    th1: np.ndarray,
+                    i: np.ndarray, rs: np.ndarray, kk: np.ndarray, n: np.ndarray, r: float,
+                    x: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
+    """d sums / d (theta1 at fixed theta_m, theta_m, n, k) into out (4, 8, samples), from
+    node_geometry's arrays (arg = -j/k) once shape = base^n, logb = ln base (0 where base is
+    0) and ex = exp(arg) (jacobian._dsums_flat has the formulas). Per node, with x its
+    place on [0, 1]: the rear stress angle a = theta1 - x (theta1 - theta_m) is the front node
+    of the mirrored x, so its sine, shape and logarithm are the mirrored front's."""
+    m = x.size
+    acc = np.empty((4, 8))
+    for s in range(th1.size):
+        acc[:] = 0.0
+        t1, ns, k = th1[s], n[s], kk[s]
+        st1, ct1 = _sin_cos(t1) if abs(t1) <= POLY_RANGE else (math.sin(t1), math.cos(t1))
+        rsk, ri = rs[s], r * (1.0 - i[s])
+        for j in range(2 * m):
+            rear = j < m
+            f = m - 1 - j if rear else j - m           # front node holding the stress angle
+            xj = x[j] if rear else x[j - m]
+            wj = w[j] if rear else w[j - m]
+            g, sn, cs = wt[s, j], sin_t[s, j], cos_t[s, j]
+            sh, bs = shape[s, f], base[s, f]
+            sin_a = sin_t[s, m + f]
+            dsh = ns * sh / bs if bs > 0.0 else 0.0      # d shape / d (cos a - cos theta1)
+            e_x = ex[s, j]
+            e = 1.0 - e_x
+            jd = -arg[s, j] * k
+            P = g * sh
+            Q = g * e
+            R = P * e
+            for q in range(2):
+                if q == 0:        # theta1, theta_m held
+                    dth = 0.0 if rear else xj
+                    dg = 0.0 if rear else wj
+                    da = 1.0 - xj if rear else xj
+                    d1 = 1.0
+                else:             # theta_m
+                    dth = xj if rear else 1.0 - xj
+                    dg = wj if rear else -wj
+                    da = xj if rear else 1.0 - xj
+                    d1 = 0.0
+                dS = dsh * (d1 * st1 - sin_a * da)
+                dj = rsk * (d1 - dth) - ri * (d1 * ct1 - cs * dth)
+                dE = e_x * dj / k
+                dP = dg * sh + g * dS
+                dQ = dg * e + g * dE
+                dR = dP * e + P * dE
+                _accumulate(acc[q], dP, dQ, dR, P, Q, R, cs, sn, -sn * dth, cs * dth)
+            dP = P * logb[s, f]                            # n: only the shape moves
+            _accumulate(acc[2], dP, 0.0, dP * e, P, Q, R, cs, sn, 0.0, 0.0)
+            dQ = g * (-e_x * jd / (k * k))                 # k: only E moves
+            _accumulate(acc[3], 0.0, dQ, sh * dQ, P, Q, R, cs, sn, 0.0, 0.0)
+        out[:, :, s] = acc
