@@ -117,33 +117,51 @@ def weighted_sums(sin_t: np.ndarray, cos_t: np.ndarray, wt: np.ndarray, shape: n
 
 
 @njit(cache=True, inline="always")
-def _accumulate(acc: np.ndarray, dP: float, dQ: float, dR: float, P: float, Q: float, R: float,
-                cs: float, sn: float, dC: float, dSn: float) -> None:
-    """One node's share of the derivatives of the eight sums (order of wong_reece.ContactSums)
-    when P = w s, Q = w E, R = w s E move by dP, dQ, dR and cos th, sin th by dC, dSn."""
-    acc[0] += dP * cs + P * dC
-    acc[1] += dP * sn + P * dSn
-    acc[2] += dQ * sn + Q * dSn
-    acc[3] += dR * sn + R * dSn
-    acc[4] += dQ * cs + Q * dC
-    acc[5] += dR * cs + R * dC
-    acc[6] += dQ
-    acc[7] += dR
+def _accumulate(acc: np.ndarray, o: int, dP: float, dQ: float, dR: float, P: float, Q: float,
+                R: float, cs: float, sn: float, dC: float, dSn: float) -> None:
+    """One node's share of the derivatives of the eight sums (order of wong_reece.ContactSums,
+    at acc[o:o+8]) when P = w s, Q = w E, R = w s E move by dP, dQ, dR and cos th, sin th by
+    dC, dSn."""
+    acc[o] += dP * cs + P * dC
+    acc[o + 1] += dP * sn + P * dSn
+    acc[o + 2] += dQ * sn + Q * dSn
+    acc[o + 3] += dR * sn + R * dSn
+    acc[o + 4] += dQ * cs + Q * dC
+    acc[o + 5] += dR * cs + R * dC
+    acc[o + 6] += dQ
+    acc[o + 7] += dR
+
+
+@njit(cache=True, inline="always")
+def _node(acc: np.ndarray, o: int, dth: float, dg: float, da: float, d1: float,
+          nd: tuple[float, ...]) -> None:
+    """A node's share in a direction that moves the entry angle by d1, the node by dth, its
+    weight by dg and its stress angle by da; nd = the node's (g, sn, cs, sh, dsh, sin_a, e,
+    e_x, P, Q, R, st1, ct1, r_s, r (1 - i), k)."""
+    g, sn, cs, sh, dsh, sin_a, e, e_x, P, Q, R, st1, ct1, rsk, ri, k = nd
+    dS = dsh * (d1 * st1 - sin_a * da)
+    dj = rsk * (d1 - dth) - ri * (d1 * ct1 - cs * dth)
+    dE = e_x * dj / k
+    dP = dg * sh + g * dS
+    _accumulate(acc, o, dP, dg * e + g * dE, dP * e + P * dE, P, Q, R, cs, sn, -sn * dth,
+                cs * dth)
 
 
 @njit(cache=True)
 def sum_derivatives(sin_t: np.ndarray, cos_t: np.ndarray, wt: np.ndarray, shape: np.ndarray,
                     base: np.ndarray, logb: np.ndarray, arg: np.ndarray, ex: np.ndarray,
-                    th1: np.ndarray,
-                    i: np.ndarray, rs: np.ndarray, kk: np.ndarray, n: np.ndarray, r: float,
-                    x: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
+                    th1: np.ndarray, i: np.ndarray, rs: np.ndarray, kk: np.ndarray,
+                    n: np.ndarray, r: float, x: np.ndarray, w: np.ndarray,
+                    out: np.ndarray) -> None:
     """d sums / d (theta1 at fixed theta_m, theta_m, n, k) into out (4, 8, samples), from
     node_geometry's arrays (arg = -j/k) once shape = base^n, logb = ln base (0 where base is
     0) and ex = exp(arg) (jacobian._dsums_flat has the formulas). Per node, with x its
     place on [0, 1]: the rear stress angle a = theta1 - x (theta1 - theta_m) is the front node
-    of the mirrored x, so its sine, shape and logarithm are the mirrored front's."""
+    of the mirrored x, so its sine, shape and logarithm are the mirrored front's.
+    Directions theta1 / theta_m: rear node dth 0 / x, dg 0 / w, da 1 - x / x; front node
+    dth x / 1 - x, dg w / -w, da x / 1 - x."""
     m = x.size
-    acc = np.empty((4, 8))
+    acc = np.zeros(32)
     for s in range(th1.size):
         acc[:] = 0.0
         t1, ns, k = th1[s], n[s], kk[s]
@@ -156,34 +174,23 @@ def sum_derivatives(sin_t: np.ndarray, cos_t: np.ndarray, wt: np.ndarray, shape:
             wj = w[j] if rear else w[j - m]
             g, sn, cs = wt[s, j], sin_t[s, j], cos_t[s, j]
             sh, bs = shape[s, f], base[s, f]
-            sin_a = sin_t[s, m + f]
             dsh = ns * sh / bs if bs > 0.0 else 0.0      # d shape / d (cos a - cos theta1)
             e_x = ex[s, j]
             e = 1.0 - e_x
-            jd = -arg[s, j] * k
             P = g * sh
             Q = g * e
             R = P * e
-            for q in range(2):
-                if q == 0:        # theta1, theta_m held
-                    dth = 0.0 if rear else xj
-                    dg = 0.0 if rear else wj
-                    da = 1.0 - xj if rear else xj
-                    d1 = 1.0
-                else:             # theta_m
-                    dth = xj if rear else 1.0 - xj
-                    dg = wj if rear else -wj
-                    da = xj if rear else 1.0 - xj
-                    d1 = 0.0
-                dS = dsh * (d1 * st1 - sin_a * da)
-                dj = rsk * (d1 - dth) - ri * (d1 * ct1 - cs * dth)
-                dE = e_x * dj / k
-                dP = dg * sh + g * dS
-                dQ = dg * e + g * dE
-                dR = dP * e + P * dE
-                _accumulate(acc[q], dP, dQ, dR, P, Q, R, cs, sn, -sn * dth, cs * dth)
+            nd = (g, sn, cs, sh, dsh, sin_t[s, m + f], e, e_x, P, Q, R, st1, ct1, rsk, ri, k)
+            if rear:
+                _node(acc, 0, 0.0, 0.0, 1.0 - xj, 1.0, nd)
+                _node(acc, 8, xj, wj, xj, 0.0, nd)
+            else:
+                _node(acc, 0, xj, wj, xj, 1.0, nd)
+                _node(acc, 8, 1.0 - xj, -wj, 1.0 - xj, 0.0, nd)
             dP = P * logb[s, f]                            # n: only the shape moves
-            _accumulate(acc[2], dP, 0.0, dP * e, P, Q, R, cs, sn, 0.0, 0.0)
-            dQ = g * (-e_x * jd / (k * k))                 # k: only E moves
-            _accumulate(acc[3], 0.0, dQ, sh * dQ, P, Q, R, cs, sn, 0.0, 0.0)
-        out[:, :, s] = acc
+            _accumulate(acc, 16, dP, 0.0, dP * e, P, Q, R, cs, sn, 0.0, 0.0)
+            dQ = g * (e_x * arg[s, j] / k)                 # k: only E moves, dE = -e^(-j/k) j/k^2
+            _accumulate(acc, 24, 0.0, dQ, sh * dQ, P, Q, R, cs, sn, 0.0, 0.0)
+        for q in range(4):
+            for v in range(8):
+                out[q, v, s] = acc[8 * q + v]
