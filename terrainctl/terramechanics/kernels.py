@@ -56,31 +56,36 @@ def node_geometry(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarra
     sin_t, cos_t = sin th, cos th; wt = the node's weight times its interval;
     base[s, j] = max(cos th_front_j - cos theta1, 0) (the stress shape is base^n, front only:
     the rear stress angle is the front node of the mirrored x);
-    arg = -j/k, j = r_s (theta1 - th) - r (1 - i)(sin theta1 - sin th) (E = -expm1(arg))."""
+    arg = -j/k, j = r_s (theta1 - th) - r (1 - i)(sin theta1 - sin th) (E = -expm1(arg)).
+    All output arrays C-contiguous."""
     m = x.size
-    for s in range(th1.size):
+    widest = 0.0
+    for s in range(th1.size):            # nodes (held in arg for now) and weights
         t1, t2 = th1[s], th2[s]
         tm = min(max((c1[s] + c2[s] * i[s]) * t1, t2), t1)
         dr, df = tm - t2, t1 - tm
         for j in range(m):
             wt[s, j] = dr * w[j]
             wt[s, m + j] = df * w[j]
-        if max(abs(t1), abs(t2)) <= POLY_RANGE:
-            for j in range(m):
-                sin_t[s, j], cos_t[s, j] = _sin_cos(t2 + dr * x[j])
-                sin_t[s, m + j], cos_t[s, m + j] = _sin_cos(tm + df * x[j])
-        else:
-            for j in range(m):
-                a, b = t2 + dr * x[j], tm + df * x[j]
-                sin_t[s, j], cos_t[s, j] = math.sin(a), math.cos(a)
-                sin_t[s, m + j], cos_t[s, m + j] = math.sin(b), math.cos(b)
+            arg[s, j] = t2 + dr * x[j]
+            arg[s, m + j] = tm + df * x[j]
+        widest = max(widest, abs(t1), abs(t2))
+    # one flat loop over the block's nodes: the shape the compiler vectorises
+    th, sf, cf = arg.reshape(-1), sin_t.reshape(-1), cos_t.reshape(-1)
+    if widest <= POLY_RANGE:
+        for t in range(th.size):
+            sf[t], cf[t] = _sin_cos(th[t])
+    else:
+        for t in range(th.size):
+            sf[t], cf[t] = math.sin(th[t]), math.cos(th[t])
+    for s in range(th1.size):
+        t1 = th1[s]
         st1, ct1 = _sin_cos(t1) if abs(t1) <= POLY_RANGE else (math.sin(t1), math.cos(t1))
         for j in range(m):
             base[s, j] = max(cos_t[s, m + j] - ct1, 0.0)
         rsk, ri, ik = rs[s], r * (1.0 - i[s]), -1.0 / kk[s]
-        for j in range(m):
-            arg[s, j] = (rsk * (t1 - (t2 + dr * x[j])) - ri * (st1 - sin_t[s, j])) * ik
-            arg[s, m + j] = (rsk * (t1 - (tm + df * x[j])) - ri * (st1 - sin_t[s, m + j])) * ik
+        for j in range(2 * m):
+            arg[s, j] = (rsk * (t1 - arg[s, j]) - ri * (st1 - sin_t[s, j])) * ik
 
 
 @njit(cache=True)

@@ -185,11 +185,15 @@ def forces_from_sums(sums: ContactSums, k_c: Any, k_phi: Any, c: Any, phi: Any,
     r^n the modulus, f the shear scale. T and DP are None for load-only sums."""
     shape, size = sums.shape, int(np.prod(sums.shape))
 
-    def flat(a: Any) -> np.ndarray:
-        return np.broadcast_to(np.asarray(a, dtype=np.float64), shape).reshape(size)
+    def flat(a: Any) -> Any:
+        # A value common to all samples stays a scalar: the same arithmetic without arrays of
+        # the sample count (a diagnosis makes ~1 000 of these calls on 10 000 samples).
+        v = np.asarray(a, dtype=np.float64)
+        return float(v) if v.ndim == 0 else np.broadcast_to(v, shape).reshape(size)
 
     r, b, rs = sums.radius, sums.width, sums.rs
-    M = (flat(k_c) / b + flat(k_phi)) * r ** sums.n
+    n = sums.n
+    M = (flat(k_c) / b + flat(k_phi)) * r ** (float(n[0]) if n.size and np.all(n == n[0]) else n)
     coh, mt = flat(c), M * np.tan(flat(phi))
     frs = flat(shear_scale) * rs * b
     W = r * b * M * sums.s_cos + frs * (coh * sums.e_sin + mt * sums.es_sin)
