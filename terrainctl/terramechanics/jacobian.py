@@ -58,8 +58,8 @@ def _dsums_flat(th1: np.ndarray, i: np.ndarray, th2: np.ndarray, rs: np.ndarray,
     sin_t, cos_t, wt, arg = (np.empty((s, 2 * m)) for _ in range(4))
     base = np.empty((s, m))
     kernels.node_geometry(th1, i, th2, rs, kk, c1, c2, r, x, w, sin_t, cos_t, wt, base, arg)
-    pos = base > 0
-    shape = np.power(base, n[0] if np.all(n == n[0]) else n[:, None])
+    pos = base > 0     # a node without stress (or with a NaN base) adds nothing, as before
+    shape = np.where(pos, np.power(base, n[0] if np.all(n == n[0]) else n[:, None]), 0.0)
     logb = np.log(np.where(pos, base, 1.0))
     ex = np.exp(arg)
     out = np.empty((4, 8, s))
