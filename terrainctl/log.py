@@ -16,7 +16,7 @@ if TYPE_CHECKING:  # pandas is imported when a table is built (start-up time of 
     import pandas as pd
 
 from .channels import CHANNELS
-from .errors import ChannelMissingError, NotEnoughDataError
+from .errors import ChannelMissingError, InputError, NotEnoughDataError
 
 
 @dataclass
@@ -207,3 +207,39 @@ def run_labels(log: Log) -> list[str]:
 
 def count_runs(logs: list[Log]) -> int:
     return sum(len(run_labels(log)) for log in logs)
+
+
+# What a sensors table (a profile's [sensors], a metadata file's "sensors") may say: how a
+# motor-current sample meets the gyro in the MCR table (docs/profiles.md).
+SENSOR_KEYS = ("current_window", "current_delay")
+
+
+@dataclass(frozen=True)
+class Pairing:
+    """How a motor-current sample meets the gyro (a property of the current sensor, from the
+    profile's or the metadata file's ``[sensors]``: docs/profiles.md). ``window``: "period"
+    (the mean over the current's sampling period), "instant" (the rate interpolated at the
+    stamp) or a length in seconds; ``delay``: how much later than the middle of that window
+    the current is stamped (s)."""
+    window: str | float = "period"
+    delay: float = 0.0
+
+
+def parse_window(value: object, where: str) -> str | float:
+    """``current_window``: "period", "instant" or a non-negative length in seconds."""
+    if isinstance(value, str) and value in ("period", "instant"):
+        return value
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value) \
+            and value >= 0:
+        return float(value)
+    raise InputError(f"{where}: current_window must be \"period\", \"instant\" or a length in "
+                     f"seconds >= 0, not {value!r}")
+
+
+def parse_delay(value: object, where: str) -> float:
+    """``current_delay``: a finite number of seconds (negative: the current is stamped early)."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value) \
+            and abs(value) <= 10.0:
+        return float(value)
+    raise InputError(f"{where}: current_delay must be a number of seconds within +-10 s, "
+                     f"not {value!r}")

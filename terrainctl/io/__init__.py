@@ -80,6 +80,9 @@ def read_metadata(log_path: str | Path) -> dict | None:
     for key, val in geo.items():
         if isinstance(val, bool) or not isinstance(val, (int, float)) or not val > 0:
             raise InputError(f"{mp}: geometry {key} must be a positive number (m), not {val!r}")
+    if isinstance(meta.get("sensors"), dict):
+        from .profiles import check_sensors
+        meta["sensors"] = check_sensors(meta["sensors"], f"{mp}: sensors", strict=False)
     return meta
 
 
@@ -139,10 +142,18 @@ def load_log(paths: list[str | Path], profile: str | Profile | None = None,
     log.meta.setdefault("profile", prof.name if prof else log.meta.get("profile", ""))
     if prof is not None and prof.geometry:
         log.meta.setdefault("geometry", dict(prof.geometry))
+    if prof is not None and prof.sensors:
+        log.meta.setdefault("metadata", {}).setdefault("sensors", dict(prof.sensors))
     meta = read_metadata(ps[0])
     if meta is not None:
         log.meta["geometry"] = {**(log.meta.get("geometry") or {}), **meta.get("geometry", {})}
+        # the file's sensors over the profile's, key by key (it knows this log's sensors)
+        own = meta.get("sensors")
+        sensors = {**((log.meta.get("metadata") or {}).get("sensors") or {}),
+                   **(own if isinstance(own, dict) else {})}
         log.meta["metadata"] = {k: v for k, v in meta.items() if k != "geometry"}
+        if sensors and (own is None or isinstance(own, dict)):
+            log.meta["metadata"]["sensors"] = sensors
     truth = read_sidecar(ps[0])
     if truth is not None:
         log.meta["truth"] = truth

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ..channels import CHANNELS, normalize_unit, to_canonical, valid_channel_name
-from ..errors import ProfileError
+from ..errors import ProfileError, TerrainctlError
 
 
 @dataclass(frozen=True)
@@ -74,6 +74,7 @@ class Profile:
     kind: str = ""  # "csv", "ros" or "" (any)
     path: str = ""  # file it came from, "" for built-ins loaded by name
     joint_effort: str = ""  # what JointState effort holds: "current" (A), "torque", "" unknown
+    sensors: dict[str, Any] = field(default_factory=dict)  # how sensors report (SENSOR_KEYS)
 
     def unit_of(self, channel: str) -> str:
         if channel in CHANNELS:
@@ -167,7 +168,30 @@ def profile_from_dict(data: dict[str, Any], origin: str = "<profile>") -> Profil
         raise ProfileError(f"{origin}: joint_effort must be 'current' or 'torque'")
     return Profile(name=name, description=str(data.get("description", "")), maps=tuple(maps),
                    extra_channels=extra, geometry={k: float(v) for k, v in geometry.items()},
-                   kind=kind, path=origin, joint_effort=effort)
+                   kind=kind, path=origin, joint_effort=effort,
+                   sensors=check_sensors(data.get("sensors", {}) or {}, origin))
+
+
+def check_sensors(sensors: Any, origin: str, strict: bool = True) -> dict[str, Any]:
+    """A profile's or metadata file's ``sensors`` table with its pairing keys validated
+    (ProfileError on a mistake). ``strict`` (profiles): no other keys; a metadata file's
+    ``sensors`` may also describe placement and keeps its other keys as they are."""
+    from ..log import SENSOR_KEYS, parse_delay, parse_window
+    if not isinstance(sensors, dict):
+        raise ProfileError(f"{origin}: [sensors] must be a table")
+    unknown = sorted(set(sensors) - set(SENSOR_KEYS))
+    if unknown and strict:
+        raise ProfileError(f"{origin}: unknown [sensors] key(s) {', '.join(unknown)} "
+                           f"(known: {', '.join(SENSOR_KEYS)})")
+    out: dict[str, Any] = {k: sensors[k] for k in unknown}
+    try:
+        if "current_window" in sensors:
+            out["current_window"] = parse_window(sensors["current_window"], f"{origin}: [sensors]")
+        if "current_delay" in sensors:
+            out["current_delay"] = parse_delay(sensors["current_delay"], f"{origin}: [sensors]")
+    except TerrainctlError as exc:
+        raise ProfileError(str(exc)) from None
+    return out
 
 
 def builtin_profile_names() -> list[str]:

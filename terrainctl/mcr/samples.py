@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ChannelMissingError, NotEnoughDataError, UsageError
-from ..log import Channel, Log, resample
+from ..log import Channel, Log, Pairing, parse_delay, parse_window, resample
 from ..segment import SegmentResult, segment_log
 
 SIDES = ("both", "l", "r")
@@ -71,31 +71,51 @@ def _window_integral(t: np.ndarray, v: np.ndarray, good: np.ndarray, x: np.ndarr
     return ci[k] + part, cl[k] + np.where(ok, u, 0.0)
 
 
-def _rate_at(gyro: Channel, tc: np.ndarray) -> np.ndarray:
-    """Rate at the current stamps: interpolated, or, when the gyro is >= 3x faster than the
-    currents, the time average of the gyro's linear interpolant over each current period
-    centred on the stamp (the current sample stands for that period; the mean also removes
-    gyro vibration ripple). The average comes from the exact running integral at the window
-    edges: counting the samples inside an inclusive window took one more on one side whenever
-    the stamps fell on the gyro grid (floating-point rounding), a half-period time offset.
-    Gyro gaps and non-finite samples are left out of the window, not bridged."""
-    om = resample(gyro, tc)
-    if tc.size < 2 or gyro.t.size < 2:
+def pairing_of(log: Log) -> Pairing:
+    """The log's current pairing (``log.meta["metadata"]["sensors"]``), the default when unset.
+    The default is the period mean: on the BorealTC Husky logs it pairs the currents more
+    closely than the instant rate does, and no delay is identifiable there
+    (benchmarks/mcr_current_pairing.py, docs/mcr.md)."""
+    sensors = (log.meta.get("metadata") or {}).get("sensors") or {}
+    if not isinstance(sensors, dict):   # a hand-written file's free-form sensor description
+        sensors = {}
+    return Pairing(parse_window(sensors.get("current_window", "period"), log.label),
+                   parse_delay(sensors.get("current_delay", 0.0), log.label))
+
+
+def _rate_at(gyro: Channel, tc: np.ndarray, pairing: Pairing | None = None) -> np.ndarray:
+    """Rate for the current stamps ``tc`` under ``pairing``: the time average of the gyro's
+    linear interpolant over a window of the pairing's length centred on ``tc - delay``, or the
+    interpolated rate there ("instant", a zero length, or a gyro less than 3x faster than a
+    "period" window's currents: a mean over fewer samples would only blur). The average comes
+    from the exact running integral at the window edges: counting the samples inside an
+    inclusive window took one more on one side whenever the stamps fell on the gyro grid
+    (floating-point rounding), a half-period time offset. Gyro gaps and non-finite samples are
+    left out of the window, not bridged."""
+    pairing = pairing or Pairing()
+    x = tc - pairing.delay
+    om = resample(gyro, x)
+    if tc.size < 2 or gyro.t.size < 2 or pairing.window == "instant":
         return om
-    dtc = float(np.median(np.diff(tc)))
-    if not np.isfinite(gyro.rate_hz) or gyro.rate_hz * dtc < 3.0:
-        return om
+    if pairing.window == "period":
+        width = float(np.median(np.diff(tc)))
+        if not np.isfinite(gyro.rate_hz) or gyro.rate_hz * width < 3.0:
+            return om
+    else:
+        width = float(pairing.window)
+        if width <= 0.0:
+            return om
     t, v = gyro.t, gyro.v.astype(np.float64)
     dt = np.diff(t)
     good = np.isfinite(v[:-1]) & np.isfinite(v[1:]) & (dt > 0) & (dt <= gyro.gap_threshold())
     vz = np.where(np.isfinite(v), v, 0.0)
-    i_lo, l_lo = _window_integral(t, vz, good, tc - 0.5 * dtc)
-    i_hi, l_hi = _window_integral(t, vz, good, tc + 0.5 * dtc)
+    i_lo, l_lo = _window_integral(t, vz, good, x - 0.5 * width)
+    i_hi, l_hi = _window_integral(t, vz, good, x + 0.5 * width)
     cover = l_hi - l_lo
     mean = np.where(cover > 0, (i_hi - i_lo) / np.where(cover > 0, cover, 1.0), np.nan)
     # no rate outside the gyro's span or inside its gaps (as resample); a single non-finite
     # gyro sample at the stamp is no reason to drop a window its neighbours cover
-    span = resample(Channel(gyro.name, gyro.unit, t, np.zeros(t.size), ""), tc)
+    span = resample(Channel(gyro.name, gyro.unit, t, np.zeros(t.size), ""), x)
     return np.where(np.isfinite(span), mean, np.nan)
 
 
@@ -127,6 +147,7 @@ def mcr_data(log: Log, side: str = "both", kind: str = "auto", min_segments: int
     log.require("gyro_z")
     notes: list[str] = []
     currents = _side_currents(log, side, notes)
+    pairing = pairing_of(log)
 
     seg = segment_log(log, kind=kind)
     notes.extend(seg.notes)
@@ -146,7 +167,7 @@ def mcr_data(log: Log, side: str = "both", kind: str = "auto", min_segments: int
         for s, cur in currents.items():
             ok = np.isfinite(cur.v)
             tc, ic = cur.t[ok], cur.v[ok]
-            om = _rate_at(gyro, tc)
+            om = _rate_at(gyro, tc, pairing)
             if fallback:
                 sel = np.isfinite(om) & (np.abs(om) > max(FALLBACK_TURN_RATE, seg.threshold))
                 segno = np.full(tc.size, -1, dtype=int)

@@ -347,7 +347,9 @@ def _log(run: str, m: _Kinematics, imu: dict[str, np.ndarray], wh: _Wheels, hous
         log.add(name, twk, arr[drops.keep_wheels], source="wheels")
     log.add("terrain", m.cmd_t, np.array([tp.name] * m.cmd_t.size, dtype=object), source="truth")
     log.meta["geometry"] = dict(_geometry(rp))
-    log.meta["metadata"] = {"vehicle": rp.name}
+    # the currents are the model's value at the stamp (step 3, sampled in _wheels): how its current
+    # sensor reports is what an owner knows of the robot, so the log says so (docs/profiles.md)
+    log.meta["metadata"] = {"vehicle": rp.name, "sensors": {"current_window": "instant"}}
     return log
 
 

@@ -71,3 +71,15 @@ def test_user_effect_file_is_accepted_and_lowers_error(battery_logs, tmp_path):
 def test_no_effect_no_alarm_mcr():
     res = diagnose(robot_logs(5), "mcr", max_steps=1)
     assert res.verdict == "no-missing-effect", res.message
+
+
+def test_husky_null_whose_currents_were_paired_with_a_period_mean_is_no_false_alarm():
+    """Selftest null seed 10002 (a Husky on dirt, 6.5 Hz currents): its currents are instant
+    samples, and paired with the gyro averaged over their period (4 % attenuation of a 1 Hz
+    turn) it named temperature-torque (held-out gain 4.7 %). The simulator now declares the
+    instant pairing, as an owner would in a profile or metadata file."""
+    from terrainctl.diagnose.selftest import _mcr_case
+    logs, akw = _mcr_case(10002, None)
+    assert logs[0].meta["metadata"]["vehicle"] == "husky"
+    res = diagnose(logs, "mcr", max_steps=1, seed=0, **akw)
+    assert res.verdict == "no-missing-effect", res.message

@@ -65,7 +65,7 @@ scalars = st.one_of(st.none(), st.booleans(), st.integers(), st.floats(allow_nan
                     st.text(max_size=12), st.sampled_from(["gyro_z", "deg/s", "/imu.angular_velocity.z",
                                                            "mA", "ros", "csv"]))
 tables = st.dictionaries(st.sampled_from(["name", "kind", "description", "map", "channel",
-                                          "geometry", "other"]),
+                                          "geometry", "sensors", "other"]),
                          st.one_of(scalars,
                                    st.lists(st.dictionaries(st.sampled_from(
                                        ["source", "channel", "unit", "scale", "offset", "type",
@@ -98,3 +98,45 @@ def test_profile_text_never_crashes(text):
         parse_profile(text)
     except ProfileError:
         pass
+
+
+def _pairing_log(tmp_path, sensors_toml: str, meta: dict | None = None):
+    import json
+    csv = tmp_path / "p.csv"
+    csv.write_text("time,rate,cur\n0,0.1,1.5\n0.1,0.2,2.5\n")
+    prof = tmp_path / "p.toml"
+    prof.write_text('name = "p"\nkind = "csv"\n' + sensors_toml + '[[map]]\nsource = "rate"\n'
+                    'channel = "gyro_z"\n[[map]]\nsource = "cur"\nchannel = "motor_current_l"\n')
+    if meta is not None:
+        (tmp_path / "p.csv.meta.json").write_text(json.dumps(meta))
+    return load_log([csv], profile=str(prof))
+
+
+def test_sensors_table_sets_the_current_pairing(tmp_path):
+    from terrainctl.log import Pairing
+    from terrainctl.mcr.samples import pairing_of
+    log = _pairing_log(tmp_path, '[sensors]\ncurrent_window = 0.05\ncurrent_delay = 0.02\n')
+    assert pairing_of(log) == Pairing(0.05, 0.02)
+    # without it: the period mean, no delay
+    assert pairing_of(_pairing_log(tmp_path, "")) == Pairing("period", 0.0)
+    # the metadata file knows this log's sensors: its keys win, the profile's others stay; a
+    # free-form placement key there is kept, not refused
+    log = _pairing_log(tmp_path, '[sensors]\ncurrent_window = 0.05\ncurrent_delay = 0.02\n',
+                       {"sensors": {"current_window": "instant", "imu": "base_link"}})
+    assert pairing_of(log) == Pairing("instant", 0.02)
+    assert log.meta["metadata"]["sensors"]["imu"] == "base_link"
+
+
+@pytest.mark.parametrize("sensors, needle", [
+    ('current_window = "centre"', "current_window"), ("current_window = -0.1", "current_window"),
+    ("current_window = true", "current_window"), ('current_delay = "late"', "current_delay"),
+    ("current_delay = 30.0", "current_delay"), ("current_lag = 0.1", "unknown .sensors. key")])
+def test_bad_sensors_tables(sensors, needle):
+    with pytest.raises(ProfileError, match=needle):
+        parse_profile(f'name = "x"\n[sensors]\n{sensors}\n')
+
+
+def test_bad_pairing_in_a_metadata_file_is_an_input_error(tmp_path):
+    from terrainctl.errors import InputError
+    with pytest.raises(InputError, match="current_window"):
+        _pairing_log(tmp_path, "", {"sensors": {"current_window": "sometimes"}})

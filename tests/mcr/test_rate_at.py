@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from terrainctl.log import Channel
+from terrainctl.log import Channel, Pairing
 from terrainctl.mcr.samples import _rate_at
 
 # (gyro Hz, current Hz) pairs whose current period is a whole number of gyro periods, so that
@@ -97,3 +97,35 @@ def test_slow_gyro_is_interpolated():
     gyro = Channel("omega", "rad/s", tg, 0.5 * tg, "")
     tc = np.arange(1.0, 9.0, 0.05)
     assert np.allclose(_rate_at(gyro, tc), 0.5 * tc)
+
+
+@settings(max_examples=60, deadline=None)
+@given(rates=st.sampled_from(RATES), freq=st.floats(0.1, 2.0), width=st.floats(0.02, 0.5),
+       delay=st.floats(-0.3, 0.3), phase=st.floats(0.0, 1.0))
+def test_a_window_of_given_length_and_delay_gets_its_box_filtered_value(rates, freq, width,
+                                                                        delay, phase):
+    gyro_hz, cur_hz = rates
+    tg = _stamps(gyro_hz, 0.0, 12.0)
+    tc = _stamps(cur_hz, 2.0, 8.0) + phase / gyro_hz
+    w = 2.0 * math.pi * freq
+    gyro = Channel("omega", "rad/s", tg, np.sin(w * tg), "")
+    got = _rate_at(gyro, tc, Pairing(width, delay))
+    # mean of sin over [tc - delay - L/2, tc - delay + L/2] = sin(w (tc - delay)) sinc(w L / 2)
+    want = np.sin(w * (tc - delay)) * math.sin(w * width / 2) / (w * width / 2)
+    # the linear interpolant is within dt^2 / 8 max|f''| of the signal everywhere, so is its
+    # mean over any window (edges inside a gyro interval included)
+    tol = (1.0 / gyro_hz) ** 2 * w * w / 8.0 + 1e-12
+    assert np.all(np.abs(got - want) <= tol)
+
+
+def test_instant_pairing_interpolates_at_the_delayed_stamp():
+    tg = _stamps(100.0, 0.0, 10.0)
+    gyro = Channel("omega", "rad/s", tg, np.sin(1.3 * tg), "")
+    tc = _stamps(6.5, 1.0, 8.0)
+    for pairing in (Pairing("instant", 0.0), Pairing(0.0, 0.0), Pairing("instant", 0.12)):
+        want = np.interp(tc - pairing.delay, tg, np.sin(1.3 * tg))
+        np.testing.assert_allclose(_rate_at(gyro, tc, pairing), want, atol=1e-12)
+    # the period window at 6.5 Hz is not the instant: a 1.3 rad/s sinusoid loses 0.07 %
+    # of its amplitude (sinc(1.3 h / 2), h = 1/6.5 s), far above the 1e-12 above
+    period = _rate_at(gyro, tc, Pairing("period", 0.0))
+    assert np.max(np.abs(period - np.sin(1.3 * tc))) > 1e-4

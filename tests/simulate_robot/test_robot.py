@@ -84,6 +84,34 @@ def test_csv_round_trip_with_sidecar(tmp_path):
     assert back.meta["truth"]["robot"]["name"] == "husky"
 
 
+def test_currents_are_instant_samples_and_the_log_says_so(tmp_path):
+    """The simulated current is the model's value at the stamp, so the log declares the instant
+    pairing (an owner knows how the robot's current sensor reports), and it survives a CSV file
+    (the metadata file beside it); diagnose --selftest relies on it (docs/profiles.md)."""
+    from terrainctl.io import log_metadata
+    from terrainctl.log import Pairing
+    from terrainctl.mcr.samples import pairing_of
+    log, truth = simulate_robot("vfr", robot="husky", terrain="dirt", seed=2)
+    assert pairing_of(log) == Pairing("instant", 0.0)
+    p = tmp_path / "h.csv"
+    write_log(log, p, "csv", truth=truth, metadata=log_metadata(log))
+    assert pairing_of(load_log([p])) == Pairing("instant", 0.0)
+    # noise-free check of the instant: the current with its noise switched off is the curve at
+    # the true rate interpolated at the current stamps (the husky's hysteresis and breakaway
+    # only act on falling rates and after rests: compare on rising, rolling samples)
+    quiet, _ = simulate_robot("vfr", robot="husky", terrain="dirt", seed=2,
+                              effects=[("noise", {"scale": 0.0})])
+    tc = quiet["motor_current_l"].t
+    mean = 0.5 * (quiet["motor_current_l"].v + quiet["motor_current_r"].v)
+    w = np.interp(tc, quiet["gyro_z"].t, quiet["gyro_z"].v)
+    rising = np.gradient(np.abs(w), tc) > 0.05
+    tp = TERRAINS["dirt"]
+    curve = 4.0 * (tp.i0 + tp.i_max * (1.0 - np.exp(-np.abs(w) / tp.k)))
+    sel = rising & (tc > 3.0)
+    # the side asymmetry cancels in the mean, and the gyro's noise is off with the rest
+    assert np.median(np.abs(mean[sel] - curve[sel])) < 0.02 * float(np.median(curve[sel]))
+
+
 def test_husky_wheel_topics_at_6_5_hz():
     log, _ = simulate_robot("vfr", robot="husky", seed=0)
     assert log["motor_current_l"].rate_hz == pytest.approx(6.5, rel=1e-6)
