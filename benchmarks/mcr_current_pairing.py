@@ -9,7 +9,8 @@ each pairing (window: instant, the 0.154 s period, 0.3 s; the window's centre sh
 delay d from -0.4 to +0.4 s, d > 0: the
 current stamped after the window's middle) the MCR samples `diagnose --model mcr` uses are paired by
 `mcr.samples._rate_at` and the MCR exponential is fitted; the pairing a current sample really
-has is the one that leaves the least residual. Per terrain: the pooled fit's RMSE and its best
+has is the one that leaves the least residual (on one sample set: the samples whose windows stay inside the gyro's span
+at every delay). Per terrain: the pooled fit's RMSE and its best
 delay; per run (own curve): whether the period mean beats the instant rate at d = 0 and where the
 run's best delay lies, counted over runs (a sign test says whether a delay is consistent).
 Run: python benchmarks/mcr_current_pairing.py [TERRAIN ...]   (default all five)
@@ -47,7 +48,11 @@ def _runs(terrain: str) -> list[tuple[str, object, np.ndarray, np.ndarray]]:
             continue
         g = md.samples.groupby("t")["current"].mean()
         gyro = Channel("omega", "rad/s", md.segmentation.t, md.segmentation.rate, "")
-        out.append((log.run, gyro, g.index.to_numpy(), g.to_numpy()))
+        tc = g.index.to_numpy()
+        # one sample set for every pairing: each window of every delay inside the gyro's span
+        # (a delay that pushed the first samples out, the start-up ones, would score better)
+        keep = (tc - DELAYS.max() - 0.3 >= gyro.t[0]) & (tc - DELAYS.min() + 0.3 <= gyro.t[-1])
+        out.append((log.run, gyro, tc[keep], g.to_numpy()[keep]))
     return out
 
 
