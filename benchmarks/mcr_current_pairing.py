@@ -83,12 +83,8 @@ def _grid_rmse(e_of_k, y: np.ndarray) -> float:
     return best
 
 
-def model_lines(runs, nodes: int = 16) -> list[str]:
-    """Which model of the sample fits: the curve at the stamp (instant), the curve averaged over
-    the period centred on the stamp (what a current averaged by the drive over its period is),
-    or the curve of the period's mean rate (the pairing `period` fits). Unlike the window's
-    length in the pairing, this asks what the current is without smoothing the gyro's noise
-    differently: all three read the same gyro interpolant."""
+def _model_rmses(runs, nodes: int = 16) -> dict[str, float]:
+    """RMSE of each model of the sample (model_lines) fitted to ``runs`` pooled."""
     w_inst, w_nodes, w_mean, ys = [], [], [], []
     u = (np.arange(nodes) + 0.5) / nodes - 0.5          # midpoint rule across the window
     for _, gyro, tc, y in runs:
@@ -98,10 +94,24 @@ def model_lines(runs, nodes: int = 16) -> list[str]:
         w_mean.append(np.abs(signed.mean(axis=1)))
         ys.append(y)
     wi, wn, wm, y = (np.concatenate(a) for a in (w_inst, w_nodes, w_mean, ys))
-    fits = {"curve at the stamp": _grid_rmse(lambda k: np.exp(-wi / k), y),
+    return {"curve at the stamp": _grid_rmse(lambda k: np.exp(-wi / k), y),
             "curve averaged over the period": _grid_rmse(lambda k: np.exp(-wn / k).mean(axis=1), y),
             "curve of the period's mean rate": _grid_rmse(lambda k: np.exp(-wm / k), y)}
-    return [f"  model {name:<32} RMSE {r:.3f} A" for name, r in fits.items()]
+
+
+def model_lines(runs) -> list[str]:
+    """Which model of the sample fits: the curve at the stamp (instant), the curve averaged over
+    the period centred on the stamp (what a current averaged by the drive over its period is),
+    or the curve of the period's mean rate (the pairing `period` fits). Unlike the window's
+    length in the pairing, this asks what the current is without smoothing the gyro's noise
+    differently: all three read the same gyro interpolant."""
+    fits = _model_rmses(runs)
+    lines = [f"  model {name:<32} RMSE {r:.3f} A" for name, r in fits.items()]
+    per = [_model_rmses([r]) for r in runs]
+    avg = sum(p["curve averaged over the period"] < p["curve at the stamp"] for p in per)
+    lines.append(f"  per run: the curve averaged over the period beats the curve at the stamp in "
+                 f"{avg}/{len(per)} (sign test p {_sign_p(avg, len(per)):.2f})")
+    return lines
 
 
 def _sign_p(k: int, n: int) -> float:

@@ -73,8 +73,9 @@ def _window_integral(t: np.ndarray, v: np.ndarray, good: np.ndarray, x: np.ndarr
 
 def pairing_of(log: Log) -> Pairing:
     """The log's current pairing (``log.meta["metadata"]["sensors"]``), the default when unset.
-    The default is the period mean: the BorealTC Husky's currents are means over their period,
-    and no delay is identifiable there (benchmarks/mcr_current_pairing.py, docs/mcr.md)."""
+    The default is the period mean: the BorealTC Husky's currents fit as means over their
+    period (pooled on all five terrains; run by run 21 of 32), and no delay is identifiable
+    there (benchmarks/mcr_current_pairing.py, docs/mcr.md)."""
     sensors = (log.meta.get("metadata") or {}).get("sensors") or {}
     if not isinstance(sensors, dict):   # a hand-written file's free-form sensor description
         sensors = {}
