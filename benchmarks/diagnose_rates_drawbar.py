@@ -7,8 +7,13 @@ effect (10 % of the DP the form with theory's constants does not predict). A nul
 of a replicate with all effects, so a run cut short still has both kinds of figure.
 
 One JSON line per diagnosis, a replicate written whole and flushed; an interrupted run resumes.
+Each line records every candidate's gate figures (raw score-test p, held-out gain, folds, delta
+BIC, whether the other gates pass), so ``--alpha`` re-scores the verdicts at another score-test
+level without re-running (Holm over the same candidates; the black box is not re-run, so a null
+whose only passing candidate fails the new level counts as no-missing-effect).
 Run: nice -n 10 python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --replicates 200
 Summary: python benchmarks/diagnose_rates_models.py --summary OUT.jsonl
+Re-scored: python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --summary --alpha 0.01
 Absorbed: python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --absorbed 12
 """
 
@@ -55,6 +60,39 @@ def absorbed(n_cases: int, seed: int) -> str:
                      f"(median of {n_cases}; {min(v):.2f} to {max(v):.2f})" for e, v in grow.items())
 
 
+def candidate_rows(res) -> list[dict]:
+    """The first screening step's candidates: the figures each gate used."""
+    if not res.steps:
+        return []
+    keep = ("name", "p_raw", "heldout_gain", "folds_improved_active", "folds_active",
+            "delta_bic", "passes_gates", "reason", "test")
+    return [{k: c.to_dict()[k] for k in keep} for c in res.steps[0]]
+
+
+def rescore(rows: list[dict], alpha: float) -> list[dict]:
+    """Verdicts at score-test level ``alpha``: Holm over the recorded raw p of the testable
+    candidates; a candidate passes when its p_adj < alpha and every other gate passed."""
+    from terrainctl.diagnose.stats import holm
+    out = []
+    for r in rows:
+        if "candidates" not in r:
+            raise SystemExit(f"replicate {r['replicate']}: no candidate figures recorded")
+        cs = [c for c in r["candidates"] if c["test"] != "not-testable"]
+        padj = holm([c["p_raw"] for c in cs])
+        ok = [c for c, p in zip(cs, padj) if p < alpha and _other_gates_pass(c)]
+        best = max(ok, key=lambda c: c["heldout_gain"]) if ok else None
+        if best is None and r["verdict"] == "unexplained-structure":
+            out.append(r)      # the black box's verdict stands (it is not re-run)
+            continue
+        out.append({**r, "verdict": "missing-effect" if best else "no-missing-effect",
+                    "named": best["name"] if best else None})
+    return out
+
+
+def _other_gates_pass(c: dict) -> bool:
+    return c["passes_gates"] or all(g.startswith("score test") for g in c["reason"].split("; "))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("out", type=Path)
@@ -63,32 +101,45 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--absorbed", type=int, metavar="N",
                     help="only print how much of each planted effect K1..K3 absorb, N cases")
+    ap.add_argument("--summary", action="store_true", help="only summarise OUT.jsonl")
+    ap.add_argument("--alpha", type=float, default=None,
+                    help="re-score the recorded candidates at this score-test level")
     a = ap.parse_args()
     if a.absorbed:
         print(absorbed(a.absorbed, a.seed))
         return
+    if a.summary:
+        rows = [json.loads(x) for x in a.out.read_text().splitlines() if x]
+        print(summary(rescore(rows, a.alpha) if a.alpha is not None else rows))
+        return
+    run(a.out, "drawbar", a.replicates, a.seed, a.effects_every)
+    print(summary([json.loads(x) for x in a.out.read_text().splitlines() if x]))
+
+
+def run(out: Path, model: str, replicates: int, seed: int, effects_every: int = 1) -> None:
+    """Append replicates 0..replicates-1 of ``model`` (mcr, drawbar) to ``out``, skipping
+    those already there; a replicate is written whole and flushed."""
     from terrainctl.diagnose import diagnose
     done = set()
-    if a.out.exists():
-        done = {r["replicate"] for r in map(json.loads, a.out.read_text().splitlines()) if r}
-    with a.out.open("a") as fh:
-        for k in range(a.replicates):
+    if out.exists():
+        done = {r["replicate"] for r in map(json.loads, out.read_text().splitlines()) if r}
+    with out.open("a") as fh:
+        for k in range(replicates):
             if k in done:
                 continue
             rows = []
-            for eff, logs, info in _cases("drawbar", k, a.seed):
-                if eff is not None and k % a.effects_every:
+            for eff, logs, info in _cases(model, k, seed):
+                if eff is not None and k % effects_every:
                     break      # the generator simulates lazily: no effect is simulated
                 t0 = time.process_time()
-                res = diagnose(logs, "drawbar", max_steps=1)
-                rows.append({"model": "drawbar", "replicate": k, "seed": a.seed, "effect": eff,
+                res = diagnose(logs, model, max_steps=1)
+                rows.append({"model": model, "replicate": k, "seed": seed, "effect": eff,
                              "verdict": res.verdict, "named": res.effect,
                              "seconds": time.process_time() - t0,
-                             "baseline": res.baseline["params"], **info})
+                             "baseline": res.baseline["params"],
+                             "candidates": candidate_rows(res), **info})
             fh.write("".join(json.dumps(r) + "\n" for r in rows))
             fh.flush()
-    print(summary([json.loads(x) for x in a.out.read_text().splitlines() if x]))
-
 
 if __name__ == "__main__":
     main()
