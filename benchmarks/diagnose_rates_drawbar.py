@@ -71,7 +71,9 @@ def candidate_rows(res) -> list[dict]:
 
 def rescore(rows: list[dict], alpha: float) -> list[dict]:
     """Verdicts at score-test level ``alpha``: Holm over the recorded raw p of the testable
-    candidates; a candidate passes when its p_adj < alpha and every other gate passed."""
+    candidates; a candidate passes when its p_adj < alpha and every other gate passed. A
+    recorded unexplained-structure verdict stands (the black box is not re-run), and so does a
+    named effect that still passes; a candidate the term proposal dropped stays dropped."""
     from terrainctl.diagnose.stats import holm
     out = []
     for r in rows:
@@ -79,11 +81,13 @@ def rescore(rows: list[dict], alpha: float) -> list[dict]:
             raise SystemExit(f"replicate {r['replicate']}: no candidate figures recorded")
         cs = [c for c in r["candidates"] if c["test"] != "not-testable"]
         padj = holm([c["p_raw"] for c in cs])
-        ok = [c for c, p in zip(cs, padj) if p < alpha and _other_gates_pass(c)]
-        best = max(ok, key=lambda c: c["heldout_gain"]) if ok else None
-        if best is None and r["verdict"] == "unexplained-structure":
-            out.append(r)      # the black box's verdict stands (it is not re-run)
+        ok = [c for c, p in zip(cs, padj) if p < alpha and _other_gates_pass(c)
+              and not c["reason"].startswith("accepted, then dropped")]
+        if r["verdict"] == "unexplained-structure" or (
+                r["verdict"] == "missing-effect" and r["named"] in {c["name"] for c in ok}):
+            out.append(r)
             continue
+        best = max(ok, key=lambda c: c["heldout_gain"]) if ok else None
         out.append({**r, "verdict": "missing-effect" if best else "no-missing-effect",
                     "named": best["name"] if best else None})
     return out
