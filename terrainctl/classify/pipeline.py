@@ -128,22 +128,28 @@ class TrainedModel:
         _check_width(est, feats)
         labels = est.predict(feats.X)
         scores = est.scores(feats.X)
-        p_stay = self.tunables.get("smooth")
-        if p_stay:
-            labels = list(labels)
-            scores = np.array(scores, dtype=np.float64)
-            prob = est.probabilities(feats.X)
-            sides = np.array(feats.side)
-            for s in np.unique(sides):
-                idx = np.nonzero(sides == s)[0]
-                idx = idx[np.argsort(feats.start_s[idx])]
-                post = smooth(prob[idx], p_stay)
-                for row, (j, k) in enumerate(zip(idx, np.argmax(post, axis=1))):
-                    # The voting method keeps its caution: a weak smoothed majority stays unknown.
-                    conf_ok = self.method != "vibration" or post[row, k] >= 0.6
-                    labels[j] = self.labels[k] if conf_ok else UNKNOWN
-                scores[idx] = post
+        if self.tunables.get("smooth"):
+            post = self.probabilities(feats)
+            # The voting method keeps its caution: a weak smoothed majority stays unknown.
+            conf_ok = (self.method != "vibration") | (post.max(axis=1) >= 0.6)
+            labels = [self.labels[k] if ok else UNKNOWN for k, ok in zip(np.argmax(post, axis=1), conf_ok)]
+            scores = post
         return list(labels), np.asarray(scores)
+
+    def probabilities(self, feats: SegmentFeatures) -> np.ndarray:
+        """Per-segment class probabilities (rows in ``feats`` order, columns ``labels``), after
+        the temporal smoothing of each run and side when the model has one."""
+        _check_width(self.estimator, feats)
+        prob = np.array(self.estimator.probabilities(feats.X), dtype=np.float64)
+        p_stay = self.tunables.get("smooth")
+        if not p_stay or feats.n == 0:
+            return prob
+        sides = np.array(feats.side)
+        for s in np.unique(sides):
+            idx = np.nonzero(sides == s)[0]
+            idx = idx[np.argsort(feats.start_s[idx])]
+            prob[idx] = smooth(prob[idx], p_stay)
+        return prob
 
     def classify_window(self, data: np.ndarray, rate_hz: float, speed: float | None = None) -> list[tuple[str, str]]:
         """On-line use: one window of raw samples (n_channels, n_samples), channels in the

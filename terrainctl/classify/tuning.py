@@ -45,6 +45,13 @@ SVM_GRID: dict[str, tuple] = {"segment_s": (2.0, 3.0, 5.0), "svm_c": (1.0, 10.0,
                               "speed_correction": (True, False)}
 SVM_STATS_CHOICE: dict[str, tuple] = {**SVM_GRID, "stats": (True, False)}
 
+# Search objectives (a grid's "objective"; accuracy when absent), see one_se_choice.
+ACCURACY, ONE_SE = "accuracy", "one-se"
+LOG_FLOOR = 1e-3  # as the smoothing's emission floor: one confident miss costs at most log(1000)
+ONE_SE_TEXT = ("one-standard-error rule on the held-out log-probability of the true terrain "
+               "(leave-one-run-out on the training runs): the simplest feature setting within one SE "
+               "over held-out runs of the best, then its candidate of highest class-balanced log-probability")
+
 
 def svm_features_by_segment(logs: Sequence[Log], opts: TrainOptions,
                             grid: dict[str, tuple] | None = None) -> dict[float, list[SegmentFeatures]]:
@@ -114,14 +121,15 @@ def without_stats(f: SegmentFeatures, opts: TrainOptions) -> SegmentFeatures:
 
 
 def search_refit_and_smoothing(by_key: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions, key: str,
-                               refits: Sequence[dict], smooths: Sequence, names: dict[str, str] | None = None
-                               ) -> tuple[TrainOptions, dict]:
+                               refits: Sequence[dict], smooths: Sequence, names: dict[str, str] | None = None,
+                               objective: str = ACCURACY) -> tuple[TrainOptions, dict]:
     """The search every method but vibration uses: for each feature setting ``key`` (a key of
-    ``by_key``) and estimator setting in ``refits``, leave-one-run-out folds are fitted once and
-    scored with each smoothing P. Objective: accuracy over held-out segments; ties keep the
-    earlier candidate. ``names`` renames option fields in the reported candidates."""
+    ``by_key``, simplest first) and estimator setting in ``refits``, leave-one-run-out folds are
+    fitted once and scored with each smoothing P. Objective ``accuracy``: accuracy over held-out
+    segments, ties keep the earlier candidate; ``one-se``: see one_se_choice. ``names`` renames
+    option fields in the reported candidates."""
     names = names or {}
-    results, best = [], None
+    results, scored, best = [], [], None
     for value, feats in by_key.items():
         feats = cv_units(feats)
         labels = sorted({v for f in feats for v in f.y if v is not None})
@@ -132,18 +140,68 @@ def search_refit_and_smoothing(by_key: dict[float, Sequence[SegmentFeatures]], o
                 continue
             for p_stay in smooths:
                 out: tuple[list, list, list] = ([], [], [])
+                logp: list[float] = []
                 for model, held in folds:
                     model.tunables["smooth"] = p_stay
                     _score_held(model, held, out)
+                    if objective == ONE_SE:
+                        logp += true_log_probabilities(model, held)
                 ev = evaluate(out[0], out[1], labels, runs=out[2])
                 results.append({key: float(value), **{names.get(k, k): v for k, v in refit.items()},
                                 "smooth": p_stay, "accuracy": ev.accuracy, "balanced_accuracy": ev.balanced_accuracy})
+                scored.append((value, replace(o, smooth=p_stay), results[-1], (out[0], out[2], logp)))
                 if best is None or ev.accuracy > best[0] + 1e-12:
                     best = (ev.accuracy, replace(o, smooth=p_stay), results[-1])
     if best is None:
         raise NotEnoughDataError("tuning needs runs (or terrain stretches) of at least two terrains")
+    if objective == ONE_SE:
+        chosen, rule = one_se_choice(scored)
+        return chosen[1], {"objective": ONE_SE_TEXT, "best": chosen[2], "n_candidates": len(results), "one_se": rule}
     return best[1], {"objective": "accuracy over held-out segments, leave-one-run-out on the training runs",
                      "best": best[2], "n_candidates": len(results)}
+
+
+def true_log_probabilities(model, held: SegmentFeatures) -> list[float]:
+    """log max(p(true terrain), LOG_FLOOR) of each labelled held-out segment, after the
+    model's smoothing (0 probability for a terrain the model was not trained on)."""
+    prob = model.probabilities(held)
+    col = {c: i for i, c in enumerate(model.labels)}
+    return [float(np.log(max(prob[k, col[held.y[k]]] if held.y[k] in col else 0.0, LOG_FLOOR)))
+            for k in np.nonzero(held.labelled())[0]]
+
+
+def one_se_choice(scored: Sequence[tuple]) -> tuple[tuple, dict]:
+    """Choose among (feature value, options, result, (truth, runs, log p)) candidates. Accuracy
+    after smoothing is coarse (with one terrain per run a run is all right or all wrong), so
+    the score is the held-out log-probability of the true terrain, a proper and continuous one.
+    The one-SE rule (Hastie, Tibshirani & Friedman 7.10): over the held-out runs, the mean
+    per-run log-probability of each candidate; the first feature value in the grid's order
+    (shortest segment: finest time resolution, most training segments) whose best candidate
+    is within one standard error of the overall best is kept; among that value's candidates
+    the highest class-balanced mean log-probability wins (ties keep the earlier)."""
+    def per_run(c):
+        _, runs, logp = c[3]
+        r, lp = np.asarray(runs, dtype=object), np.asarray(logp)
+        return np.array([lp[r == k].mean() for k in dict.fromkeys(r.tolist())])
+
+    def balanced(c):
+        truth, _, logp = c[3]
+        t, lp = np.asarray(truth, dtype=object), np.asarray(logp)
+        return float(np.mean([lp[t == k].mean() for k in dict.fromkeys(t.tolist())]))
+
+    means = [float(per_run(c).mean()) for c in scored]
+    top = int(np.argmax(means))
+    runs_top = per_run(scored[top])
+    se = float(runs_top.std(ddof=1) / np.sqrt(runs_top.size)) if runs_top.size > 1 else 0.0
+    for value in dict.fromkeys(c[0] for c in scored):
+        idx = [i for i, c in enumerate(scored) if c[0] == value]
+        if max(means[i] for i in idx) >= means[top] - se:
+            bal = [balanced(scored[i]) for i in idx]
+            pick = idx[int(np.argmax(bal))]
+            return scored[pick], {"best_mean_log_probability": means[top], "se": se,
+                                  "chosen_mean_log_probability": means[pick],
+                                  "chosen_balanced_log_probability": max(bal)}
+    raise AssertionError("the best candidate's own value is within one SE")  # unreachable
 
 
 def nested_leave_one_run_out(by_segment: dict[float, Sequence[SegmentFeatures]], opts: TrainOptions,
@@ -259,7 +317,9 @@ GRIDS: dict[str, dict[str, tuple]] = {
     "tic": {"segment_m": (0.5, 1.0, 2.0), "smooth": SVM_GRID["smooth"]},
     "logistic": {"segment_s": SVM_GRID["segment_s"], "logistic_c": (0.01, 0.1, 1.0), "smooth": SVM_GRID["smooth"]},
     # ensemble: the members' C as given (--svm-c, --logistic-c); segment length and smoothing searched
-    "ensemble": {"segment_s": SVM_GRID["segment_s"], "smooth": SVM_GRID["smooth"]},
+    # by the one-SE rule on log-probabilities (issue 14b: by accuracy, the nested search for
+    # FLOORING/00 took 3-s segments on a 0.1-point inner edge; docs/classify.md, fourth pass)
+    "ensemble": {"segment_s": SVM_GRID["segment_s"], "smooth": SVM_GRID["smooth"], "objective": ONE_SE},
     "mcr": {"mcr_window_s": (), "smooth": SVM_GRID["smooth"]},  # () = the window given (--window)
 }
 
@@ -314,7 +374,7 @@ def tune(cache: TuningCache, opts: TrainOptions, grid: dict | None = None) -> tu
     grid = grid or GRIDS[opts.method]
     refits = [{"logistic_c": float(c)} for c in grid.get("logistic_c", ())] or [{}]
     return search_refit_and_smoothing(cache.by_key, opts, _feature_key(opts), refits, grid["smooth"],
-                                      {"logistic_c": "C"})
+                                      {"logistic_c": "C"}, grid.get("objective", ACCURACY))
 
 
 def tuned_features(cache: TuningCache, opts: TrainOptions) -> list[SegmentFeatures]:
