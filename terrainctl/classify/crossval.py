@@ -184,5 +184,6 @@ def expectation(loro: Evaluation, lso: dict[str, Any] | None, loro_moving: Evalu
                 "shows how far one run can fall below it")
     gap = (loro_moving.accuracy - lso["evaluation"].accuracy) if loro_moving is not None else float("nan")
     return (f"on new runs at the training speeds expect about the leave-one-run-out figure; at speeds "
-            f"outside them expect the leave-speed-out figure ({gap * 100:.1f} points below leave-one-run-out "
+            f"outside them expect the leave-speed-out figure ({abs(gap) * 100:.1f} points "
+            f"{'above' if gap < 0 else 'below'} leave-one-run-out "
             f"on the same segments); when the new runs' speeds are unknown, quote the lower one")

@@ -123,27 +123,29 @@ def test_borealtc_nested_statistics_choice(runs):
     assert ev.accuracy >= 0.84 and ev.balanced_accuracy >= 0.77 and ev.run_balanced_accuracy >= 0.85
 
 
-def test_borealtc_nested_ensemble_one_terrain_per_run(runs, monkeypatch):
-    """Third pass: `ensemble` (SVM with speed correction x logistic regression, class-weighted,
-    2-s segments), nested LORO and LSO through train --cv's code with the smoothing (off, P
-    0.8-0.98, one terrain per run) searched in every fold. Measured 0.980 accuracy, 0.976
-    balanced, lowest recall 0.93 (ASPHALT); leave-speed-out 0.971 vs 0.962 on the same segments
-    (docs/classify.md). Floors a few points below; a run is 3-17 % of a terrain's segments, so
-    one run more called wrong moves a recall by that much. The 2-s length is fixed here; with it
-    searched too (`train --tune --cv`) FLOORING/00's fold picks 3 s and the score is 0.895."""
+def test_borealtc_nested_ensemble_as_shipped(runs):
+    """`train --method ensemble --speed-correction --class-weight balanced --tune --cv` as
+    shipped (the default grid: segment 2/3/5 s x smoothing, chosen in every fold by the one-SE
+    rule on held-out log-probabilities), through run_train's calls. Measured 0.955 accuracy,
+    0.953 balanced, lowest recall 0.89 (ASPHALT), FLOORING 0.99; leave-speed-out 0.971 vs
+    0.920 on the same segments; 2 s chosen in all 35 folds (docs/classify.md, fourth pass; by
+    accuracy after smoothing it was 0.895, FLOORING 0.21). Floors at the issue's targets: a run
+    is 3-17 % of a terrain's segments, so one more run called wrong moves a recall by that
+    much and the accuracy by 1-12 points; 327 s CPU."""
     from terrainctl.classify import tuning
     from terrainctl.classify.crossval import cross_validate
+    from terrainctl.classify.pipeline import train
     warnings.simplefilter("ignore")
-    grid = {"segment_s": (2.0,), "smooth": tuning.SVM_GRID["smooth"]}
-    monkeypatch.setitem(tuning.GRIDS, "ensemble", grid)
-    opts = TrainOptions(method="ensemble", segment_s=2.0, channels=IMU6, spacing_hz=2.0, label_from="dirname",
-                        class_weight="balanced", speed_correction=True, logistic_c=0.1, tune=True)
-    cache = tuning.tuning_cache(runs, opts, grid)
-    res = cross_validate(tuning.tuned_features(cache, opts), opts, cache)
+    opts = TrainOptions(method="ensemble", channels=IMU6, spacing_hz=2.0, label_from="dirname",
+                        class_weight="balanced", speed_correction=True, tune=True)
+    cache = tuning.tuning_cache(runs, opts)
+    _, feats, extra = train(runs, opts, cache=cache)
+    assert extra["search"]["objective"] == tuning.ONE_SE_TEXT
+    res = cross_validate(feats, opts, cache)
     lso = res["leave_speed_out"]
     recalls = {k: v["recall"] for k, v in res["per_class"].items()}
-    print(f"\nnested ensemble: accuracy {res['accuracy']:.3f}, balanced {res['balanced_accuracy']:.3f}, {recalls}; "
-          f"LSO {lso['accuracy']:.3f} vs {lso['same_runs_leave_one_run_out']['accuracy']:.3f}")
+    print(f"\nnested ensemble as shipped: accuracy {res['accuracy']:.3f}, balanced {res['balanced_accuracy']:.3f}, "
+          f"{recalls}; LSO {lso['accuracy']:.3f} vs {lso['same_runs_leave_one_run_out']['accuracy']:.3f}")
     assert len(res["fold_choices"]) == 35
-    assert res["accuracy"] >= 0.94 and res["balanced_accuracy"] >= 0.92 and min(recalls.values()) >= 0.8
+    assert res["accuracy"] >= 0.92 and res["balanced_accuracy"] >= 0.90 and min(recalls.values()) >= 0.8
     assert lso["accuracy"] >= lso["same_runs_leave_one_run_out"]["accuracy"] - 0.05
