@@ -4,7 +4,9 @@ evaluation of a tuned method (``train --tune --cv``): no choice that scores a ru
 - svm: segment length, C and smoothing P (SVM_GRID; SVM_STATS_CHOICE also whether the
   ``--stats-channels`` statistics are kept);
 - vibration: band, spacing, p and threshold, with a confidence-first objective;
-- tic: travel per segment and P; mcr: P (GRIDS).
+- tic: travel per segment and P; mcr: P; logistic: segment, C and P (GRIDS);
+- ensemble: segment and P, by the one-SE rule on held-out log-probabilities (one_se_choice);
+  the others by accuracy over the held-out segments.
 
 With fewer than three runs a search holds out terrain stretches instead of runs (cv_units).
 """
