@@ -131,7 +131,7 @@ def test_borealtc_nested_ensemble_as_shipped(runs):
     0.920 on the same segments; 2 s chosen in all 35 folds (docs/classify.md, fourth pass; by
     accuracy after smoothing it was 0.895, FLOORING 0.21). Floors at the issue's targets: a run
     is 3-17 % of a terrain's segments, so one more run called wrong moves a recall by that
-    much and the accuracy by 1-12 points; 327 s CPU."""
+    much and the accuracy by 1-12 points; 327 s CPU (594 s wall at load 5-7)."""
     from terrainctl.classify import tuning
     from terrainctl.classify.crossval import cross_validate
     from terrainctl.classify.pipeline import train
