@@ -11,7 +11,7 @@ polynomials, a loop of multiply-adds the compiler vectorises, on angles within
 with an angle outside it).
 
 ``cache=True`` keeps the compiled code next to this file (or in numba's user cache when that
-is not writable), so only the first process compiles (about 2 s of CPU, once). This module is
+is not writable), so only the first process compiles (4.0 s of CPU measured, once; 0.3 s to load afterwards). This module is
 imported by wong_reece on first use of the model, never at CLI start-up.
 """
 
