@@ -12,7 +12,11 @@ Run: nice -n 10 python benchmarks/diagnose_rates.py OUT.jsonl --nulls 60 --effec
 Each line also keeps every candidate's gate figures (p_adj, held-out gain, active folds,
 delta BIC), so a change of the gates can be re-scored on the same replicates
 (``--summary FILE --gates GAIN,SHARE,BIC[,ALPHA[,BIG_GAIN,SHARE_BIG]]``: the first-step
-verdict the engine's selection rule gives with those gate values).
+verdict the engine's selection rule gives with those gate values). A candidate whose raw
+score-test p was >= 0.05 was fitted but not cross-validated (engine.fitted_only: no held-out
+gain, ``folds_computed`` false, raw p kept as ``p_raw``); it fails at any ALPHA <= its p_adj
+(p_adj >= p_raw), and a replicate where it would reach gate 1 at a larger ALPHA is counted as
+not re-scorable, not decided.
 """
 
 from __future__ import annotations
@@ -41,6 +45,10 @@ def redecide(row: dict, gain: float, share: float, bic: float, alpha: float = 0.
     for c in row.get("candidates", []):
         if c["test"] == "not-testable":
             continue
+        if not c.get("folds_computed", True):
+            if c["p_adj"] < alpha:          # gate 1 passed at this alpha, but no folds recorded
+                return "not-rescorable", c["name"]
+            continue
         need = max(3, math.ceil((share_big if c["gain"] > big_gain else share) * c["folds_active"]))
         if (c["p_adj"] < alpha and c["gain"] > gain and c["folds_active"] >= 3
                 and c["folds_improved_active"] >= need and c["dbic"] < bic):
@@ -51,16 +59,20 @@ def redecide(row: dict, gain: float, share: float, bic: float, alpha: float = 0.
 
 
 def summary(rows: list[dict], gates: tuple[float, ...] | None = None) -> str:
+    lost = 0
     if gates is not None:
         rows = [dict(r, **dict(zip(("verdict", "effect"), redecide(r, *gates))))
                 for r in rows if "candidates" in r]
+        lost = sum(r["verdict"] == "not-rescorable" for r in rows)
+        rows = [r for r in rows if r["verdict"] != "not-rescorable"]
     from terrainctl.diagnose.selftest import wilson
 
     def pct(k: int, m: int) -> str:
         lo, hi = wilson(k, m)
         return f"{k}/{m} = {100 * k / max(m, 1):.1f} % [95 % {100 * lo:.1f}, {100 * hi:.1f}]"
 
-    out = []
+    out = [(f"{lost} replicate(s) left out: a candidate without folds (raw p >= 0.05) reaches "
+            "gate 1 at this alpha")] if lost else []
     nulls = [r for r in rows if r["effect_size"] == 0]
     fa = sum(r["verdict"] != "no-missing-effect" for r in nulls)
     out.append(f"null: false alarms {pct(fa, len(nulls))} (target <= 5 %)")
@@ -133,6 +145,7 @@ def main() -> None:
                    "fit_c": res.baseline["params"].get("c"), "fit_phi": res.baseline["params"].get("phi"),
                    "message": res.message, "design": design,
                    "candidates": [{"name": c.name, "p_adj": c.p_adj, "gain": c.heldout_gain,
+                                   "p_raw": c.p_raw, "folds_computed": c.folds_computed,
                                    "folds_active": c.folds_active, "test": c.test_kind,
                                    "folds_improved_active": c.folds_improved_active,
                                    "dbic": c.delta_bic, "passes": c.passes} for c in res.candidates]}

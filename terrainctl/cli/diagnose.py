@@ -91,7 +91,8 @@ def _print_human(d: dict) -> None:
     for c in d["candidates"]:
         mark = "ACCEPTED" if c["accepted"] else ("passes" if c["passes_gates"] else "")
         why = mark or c["reason"].split("; ")[0]
-        folds = f"{c['folds_improved_active']}/{c['folds_active']}" if c["test"] != "not-testable" else "-"
+        folds = (f"{c['folds_improved_active']}/{c['folds_active']}"
+                 if c["test"] != "not-testable" and c.get("folds_computed", True) else "-")
         pb = f" {_num(c.get('p_boot'), '.2g'):>7}" if boot else ""
         out.append(f"  {c['name']:<20} {_pct(c['heldout_gain']):>13} {_pct(c['heldout_rmse_change']):>8} "
                    f"{_num(c['p_adj'], '.2g'):>9}{pb} {_num(c['delta_bic'], '.1f'):>9} {folds:>6}  {why}")

@@ -145,8 +145,11 @@ def verdict_message(verdict: str, effect: str | None, cands: list[Candidate],
                      "(--effects-file)")
     else:
         tested = [c for c in cands if c.test_kind != "not-testable"]
-        best = max(tested, key=lambda c: c.heldout_gain, default=None)
-        tail = f" (best candidate {best.name}: held-out gain {100 * best.heldout_gain:+.1f} %)" if best else ""
+        # a candidate whose raw score-test p is >= 0.05 has no folds (engine.fitted_only)
+        best = max((c for c in tested if math.isfinite(c.heldout_gain)),
+                   key=lambda c: c.heldout_gain, default=None)
+        tail = (f" (best candidate {best.name}: held-out gain {100 * best.heldout_gain:+.1f} %)" if best
+                else " (every candidate's score test p >= 0.05)" if tested else "")
         rest = "the rest of the registry" if with_ else "the registry"
         # The black box predicts nothing on held-out runs: say that, not "no structure", since
         # the binned views may still show small offsets the gates did not count.

@@ -55,7 +55,9 @@ def drop_proxies(adapter: ModelAdapter, ds: Dataset, state: State, droppable: Se
         for name in left:
             eff = next(e for e in state.comp.effects if e.name == name)
             reduced = without(adapter, ds, state, name, exact_cv)
-            cand = screen(adapter, ds, reduced, [eff], exact_cv=exact_cv, n_tests=n_tests).candidates[0]
+            # every candidate cross-validated: the one to drop is chosen by held-out gain
+            cand = screen(adapter, ds, reduced, [eff], exact_cv=exact_cv, n_tests=n_tests,
+                          folds_for_all=True).candidates[0]
             trials.append((name, cand, reduced))
         failing = [t for t in trials if not t[1].passes]
         if not failing:

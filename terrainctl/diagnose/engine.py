@@ -28,6 +28,7 @@ from .model import (
     stack_targets,
 )
 from .stats import (
+    ScoreTest,
     andrews_bandwidth,
     hac_meat,
     holm,
@@ -269,6 +270,7 @@ class Candidate:
     folds_improved_active: int = 0
     p_boot: float | None = None
     t_stat: float = float("nan")
+    folds_computed: bool = True     # False: raw p >= ALPHA, fitted but not cross-validated
 
     def to_dict(self) -> dict:
         d = {"name": self.name, "heldout_gain": self.heldout_gain, "p_adj": self.p_adj,
@@ -279,7 +281,7 @@ class Candidate:
              "heldout_rmse_change_by_output": self.rmse_change_by_output,
              "folds_active": self.folds_active,
              "folds_improved_active": self.folds_improved_active, "passes_gates": self.passes,
-             "reason": self.reason}
+             "reason": self.reason, "folds_computed": self.folds_computed}
         if self.p_boot is not None:
             d["p_boot"] = self.p_boot
         return d
@@ -337,11 +339,14 @@ def gauss_newton_start(state: State, comp1: Composite, G: np.ndarray,
 
 def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequence[Effect],
            exact_cv: bool = False, progress: Callable[[str], None] | None = None,
-           label: str = "screening", n_tests: int | None = None) -> Screen:
+           label: str = "screening", n_tests: int | None = None,
+           folds_for_all: bool = False) -> Screen:
     """Score test on [J, g] (HAC/cluster) + Holm, held-out gain by fold, delta BIC.
 
     n_tests: size of the family Holm corrects for when ``candidates`` are the smallest-p
     members of a larger one (term proposal screens the best few of its library).
+    folds_for_all: cross-validate every candidate; by default one whose raw score-test p is
+    >= ALPHA is fitted (parameters, delta BIC) but gets no folds (fitted_only).
 
     Long because each candidate runs one fixed sequence (score test, refit from the
     Gauss-Newton start, held-out gain, the folds where it acts) whose intermediate arrays all
@@ -377,13 +382,13 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
                                  K, False, {}, "not-testable", float("nan"), reason=reason))
             continue
         x_start = gauss_newton_start(state, comp1, G, ds)
+        if not folds_for_all and not (st.p < ALPHA):
+            out.append(fitted_only(adapter, ds, state, comp1, eff, x_start, st, K))
+            continue
         s1 = build_state(adapter, ds, comp1.effects, state.weights, x_start, exact_cv=exact_cv,
                          max_nfev=CANDIDATE_NFEV)
         states[eff.name] = s1
-        n_obs = state.resid.size
-        k_new = len(cols)
-        dbic = float(n_obs * math.log(max(s1.fit.rss, 1e-300) / max(state.fit.rss, 1e-300))
-                     + k_new * math.log(n_obs))
+        dbic = delta_bic(state, s1.fit, len(cols))
         gain = float(1.0 - s1.cv.sse.sum() / max(state.cv.sse.sum(), 1e-300))
         improved_mask = s1.cv.sse < state.cv.sse
         improved = int(np.sum(improved_mask))
@@ -413,6 +418,12 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
         fails = []
         if not (p < ALPHA):
             fails.append(f"score test p_adj {p:.3g} >= {ALPHA}")
+        if not c.folds_computed:
+            fails.append(f"folds not computed (score test p {c.p_raw:.3g} >= {ALPHA})")
+            if not (c.delta_bic < BIC_GATE):
+                fails.append(f"delta BIC {c.delta_bic:.1f} >= {BIC_GATE:.0f}")
+            c.reason = "; ".join(fails)
+            continue
         if not (c.heldout_gain > MIN_GAIN):
             fails.append(f"held-out gain {100 * c.heldout_gain:.1f} % <= {100 * MIN_GAIN:.1f} %")
         share = FOLD_SHARE_BIG if c.heldout_gain > BIG_GAIN else FOLD_SHARE
@@ -425,6 +436,27 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
         c.passes = not fails
         c.reason = "passes all three gates" if c.passes else "; ".join(fails)
     return Screen(out, states, Gs)
+
+
+def delta_bic(state: State, fitted: FitResult, k_new: int) -> float:
+    """BIC of the fit with k_new more parameters minus the BIC of ``state``."""
+    n_obs = state.resid.size
+    return float(n_obs * math.log(max(fitted.rss, 1e-300) / max(state.fit.rss, 1e-300))
+                 + k_new * math.log(n_obs))
+
+
+def fitted_only(adapter: ModelAdapter, ds: Dataset, state: State, comp1: Composite,
+                eff: Effect, x_start: np.ndarray, st: ScoreTest, n_folds: int) -> Candidate:
+    """The row of a candidate whose raw score-test p is >= ALPHA: fitted (its parameters and
+    delta BIC are reported) but not cross-validated. It fails gate 1 whatever the folds would
+    say (Holm only raises a p-value, so p_adj >= p_raw >= ALPHA), and the folds' refits and
+    trust checks were about half of such a candidate's time (0.22 of 0.51 s CPU for grouser on
+    benchmarks/diagnose.py). Its held-out figures are NaN; passes stays False."""
+    res = fit(comp1, ds, np.arange(ds.n), state.weights, x_start, max_nfev=CANDIDATE_NFEV)
+    params = {k: float(v) for k, v in zip(eff.parameters, res.x[comp1.slices[-1]])}
+    return Candidate(eff.name, float("nan"), st.p, float("nan"),
+                     delta_bic(state, res, comp1.x0.size - state.comp.x0.size), 0, n_folds,
+                     False, params, st.kind, float("nan"), t_stat=st.t, folds_computed=False)
 
 
 # ------------------------------------------------------------------------------ selection

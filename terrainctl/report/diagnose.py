@@ -100,7 +100,7 @@ def _model_subsection(runs: list[Log], model: str, opts: Any) -> Section:
                             caption=f"Model vs measurement of {primary}: fit % = 100 (1 - NRMSE); "
                                     "held-out figures predict each run from a fit to the others."))
     crow = [[c["name"], _f(100 * c["heldout_gain"], "+.1f") if c["heldout_gain"] is not None else "-",
-             _f(c["p_adj"]), _f(c["delta_bic"], ".1f"), f"{c['folds_improved']}/{c['n_folds']}",
+             _f(c["p_adj"]), _f(c["delta_bic"], ".1f"), f"{c['folds_improved']}/{c['n_folds']}" if c.get("folds_computed", True) else "-",
              "yes" if c["accepted"] else "no", c.get("reason") or "-"]
             for c in d0["candidates"]]
     if crow:
