@@ -122,34 +122,34 @@ def weighted_sums(sin_t: np.ndarray, cos_t: np.ndarray, wt: np.ndarray, shape: n
 
 
 @njit(cache=True, inline="always")
-def _accumulate(acc: np.ndarray, o: int, dP: float, dQ: float, dR: float, P: float, Q: float,
-                R: float, cs: float, sn: float, dC: float, dSn: float) -> None:
-    """One node's share of the derivatives of the eight sums (order of wong_reece.ContactSums,
-    at acc[o:o+8]) when P = w s, Q = w E, R = w s E move by dP, dQ, dR and cos th, sin th by
-    dC, dSn."""
-    acc[o] += dP * cs + P * dC
-    acc[o + 1] += dP * sn + P * dSn
-    acc[o + 2] += dQ * sn + Q * dSn
-    acc[o + 3] += dR * sn + R * dSn
-    acc[o + 4] += dQ * cs + Q * dC
-    acc[o + 5] += dR * cs + R * dC
-    acc[o + 6] += dQ
-    acc[o + 7] += dR
+def _moves(dP: float, dQ: float, dR: float, P: float, Q: float, R: float, cs: float, sn: float,
+           dC: float, dSn: float) -> tuple[float, ...]:
+    """One node's share of the derivatives of the eight sums (order of wong_reece.ContactSums)
+    when P = w s, Q = w E, R = w s E move by dP, dQ, dR and cos th, sin th by dC, dSn."""
+    return (dP * cs + P * dC, dP * sn + P * dSn, dQ * sn + Q * dSn, dR * sn + R * dSn,
+            dQ * cs + Q * dC, dR * cs + R * dC, dQ, dR)
 
 
 @njit(cache=True, inline="always")
-def _node(acc: np.ndarray, o: int, dth: float, dg: float, da: float, d1: float,
-          nd: tuple[float, ...]) -> None:
+def _add(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
+    """Eight running sums plus eight shares, each in the order the sums were always added."""
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4], a[5] + b[5],
+            a[6] + b[6], a[7] + b[7])
+
+
+@njit(cache=True, inline="always")
+def _node(dth: float, dg: float, da: float, d1: float, g: float, sn: float, cs: float,
+          sh: float, dsh: float, sin_a: float, e: float, e_x: float, P: float, Q: float,
+          R: float, st1: float, ct1: float, rsk: float, ri: float,
+          k: float) -> tuple[float, ...]:
     """A node's share in a direction that moves the entry angle by d1, the node by dth, its
-    weight by dg and its stress angle by da; nd = the node's (g, sn, cs, sh, dsh, sin_a, e,
-    e_x, P, Q, R, st1, ct1, r_s, r (1 - i), k)."""
-    g, sn, cs, sh, dsh, sin_a, e, e_x, P, Q, R, st1, ct1, rsk, ri, k = nd
+    weight by dg and its stress angle by da (the node's g, sn, ... as in sum_derivatives;
+    scalars, not a tuple: a 16-tuple argument measured 15 % slower)."""
     dS = dsh * (d1 * st1 - sin_a * da)
     dj = rsk * (d1 - dth) - ri * (d1 * ct1 - cs * dth)
     dE = e_x * dj / k
     dP = dg * sh + g * dS
-    _accumulate(acc, o, dP, dg * e + g * dE, dP * e + P * dE, P, Q, R, cs, sn, -sn * dth,
-                cs * dth)
+    return _moves(dP, dg * e + g * dE, dP * e + P * dE, P, Q, R, cs, sn, -sn * dth, cs * dth)
 
 
 @njit(cache=True)
@@ -164,11 +164,16 @@ def sum_derivatives(sin_t: np.ndarray, cos_t: np.ndarray, wt: np.ndarray, shape:
     place on [0, 1]: the rear stress angle a = theta1 - x (theta1 - theta_m) is the front node
     of the mirrored x, so its sine, shape and logarithm are the mirrored front's.
     Directions theta1 / theta_m: rear node dth 0 / x, dg 0 / w, da 1 - x / x; front node
-    dth x / 1 - x, dg w / -w, da x / 1 - x."""
+    dth x / 1 - x, dg w / -w, da x / 1 - x.
+
+    The 32 running sums of a sample are four tuples of eight, held in registers: with a heap
+    array of 32 they were loaded and stored at every node (2.03 against 1.70 ms per 2048
+    samples at 8 nodes, one thread at load 4, best of 8 alternating runs; the same additions in
+    the same order, so the same results to the bit: 30 random blocks compared)."""
     m = x.size
-    acc = np.zeros(32)
+    zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for s in range(th1.size):
-        acc[:] = 0.0
+        a_t1, a_tm, a_n, a_k = zero, zero, zero, zero
         t1, ns, k = th1[s], n[s], kk[s]
         st1, ct1 = _sin_cos(t1) if abs(t1) <= POLY_RANGE else (math.sin(t1), math.cos(t1))
         rsk, ri = rs[s], r * (1.0 - i[s])
@@ -185,17 +190,23 @@ def sum_derivatives(sin_t: np.ndarray, cos_t: np.ndarray, wt: np.ndarray, shape:
             P = g * sh
             Q = g * e
             R = P * e
-            nd = (g, sn, cs, sh, dsh, sin_t[s, m + f], e, e_x, P, Q, R, st1, ct1, rsk, ri, k)
+            sa = sin_t[s, m + f]
             if rear:
-                _node(acc, 0, 0.0, 0.0, 1.0 - xj, 1.0, nd)
-                _node(acc, 8, xj, wj, xj, 0.0, nd)
+                a_t1 = _add(a_t1, _node(0.0, 0.0, 1.0 - xj, 1.0, g, sn, cs, sh, dsh, sa, e, e_x,
+                                        P, Q, R, st1, ct1, rsk, ri, k))
+                a_tm = _add(a_tm, _node(xj, wj, xj, 0.0, g, sn, cs, sh, dsh, sa, e, e_x, P, Q, R,
+                                        st1, ct1, rsk, ri, k))
             else:
-                _node(acc, 0, xj, wj, xj, 1.0, nd)
-                _node(acc, 8, 1.0 - xj, -wj, 1.0 - xj, 0.0, nd)
+                a_t1 = _add(a_t1, _node(xj, wj, xj, 1.0, g, sn, cs, sh, dsh, sa, e, e_x, P, Q, R,
+                                        st1, ct1, rsk, ri, k))
+                a_tm = _add(a_tm, _node(1.0 - xj, -wj, 1.0 - xj, 0.0, g, sn, cs, sh, dsh, sa, e,
+                                        e_x, P, Q, R, st1, ct1, rsk, ri, k))
             dP = P * logb[s, f]                            # n: only the shape moves
-            _accumulate(acc, 16, dP, 0.0, dP * e, P, Q, R, cs, sn, 0.0, 0.0)
+            a_n = _add(a_n, _moves(dP, 0.0, dP * e, P, Q, R, cs, sn, 0.0, 0.0))
             dQ = g * (e_x * arg[s, j] / k)                 # k: only E moves, dE = -e^(-j/k) j/k^2
-            _accumulate(acc, 24, 0.0, dQ, sh * dQ, P, Q, R, cs, sn, 0.0, 0.0)
-        for q in range(4):
-            for v in range(8):
-                out[q, v, s] = acc[8 * q + v]
+            a_k = _add(a_k, _moves(0.0, dQ, sh * dQ, P, Q, R, cs, sn, 0.0, 0.0))
+        for v in range(8):
+            out[0, v, s] = a_t1[v]
+            out[1, v, s] = a_tm[v]
+            out[2, v, s] = a_n[v]
+            out[3, v, s] = a_k[v]
