@@ -270,7 +270,7 @@ class Candidate:
     folds_improved_active: int = 0
     p_boot: float | None = None
     t_stat: float = float("nan")
-    folds_computed: bool = True     # False: raw p >= ALPHA, fitted but not cross-validated
+    folds_computed: bool = True     # False: raw p >= ALPHA, neither fitted nor cross-validated
 
     def to_dict(self) -> dict:
         d = {"name": self.name, "heldout_gain": self.heldout_gain, "p_adj": self.p_adj,
@@ -345,8 +345,8 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
 
     n_tests: size of the family Holm corrects for when ``candidates`` are the smallest-p
     members of a larger one (term proposal screens the best few of its library).
-    folds_for_all: cross-validate every candidate; by default one whose raw score-test p is
-    >= ALPHA is fitted (parameters, delta BIC) but gets no folds (fitted_only).
+    folds_for_all: fit and cross-validate every candidate; by default one whose raw
+    score-test p is >= ALPHA is neither (untested_row).
 
     Long because each candidate runs one fixed sequence (score test, refit from the
     Gauss-Newton start, held-out gain, the folds where it acts) whose intermediate arrays all
@@ -381,14 +381,17 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
             out.append(Candidate(eff.name, float("nan"), float("nan"), float("nan"), float("nan"), 0,
                                  K, False, {}, "not-testable", float("nan"), reason=reason))
             continue
-        x_start = gauss_newton_start(state, comp1, G, ds)
         if not folds_for_all and not (st.p < ALPHA):
-            out.append(fitted_only(adapter, ds, state, comp1, eff, x_start, st, K))
+            out.append(untested_row(eff.name, st, K))
             continue
+        x_start = gauss_newton_start(state, comp1, G, ds)
         s1 = build_state(adapter, ds, comp1.effects, state.weights, x_start, exact_cv=exact_cv,
                          max_nfev=CANDIDATE_NFEV)
         states[eff.name] = s1
-        dbic = delta_bic(state, s1.fit, len(cols))
+        n_obs = state.resid.size
+        k_new = len(cols)
+        dbic = float(n_obs * math.log(max(s1.fit.rss, 1e-300) / max(state.fit.rss, 1e-300))
+                     + k_new * math.log(n_obs))
         gain = float(1.0 - s1.cv.sse.sum() / max(state.cv.sse.sum(), 1e-300))
         improved_mask = s1.cv.sse < state.cv.sse
         improved = int(np.sum(improved_mask))
@@ -419,9 +422,7 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
         if not (p < ALPHA):
             fails.append(f"score test p_adj {p:.3g} >= {ALPHA}")
         if not c.folds_computed:
-            fails.append(f"folds not computed (score test p {c.p_raw:.3g} >= {ALPHA})")
-            if not (c.delta_bic < BIC_GATE):
-                fails.append(f"delta BIC {c.delta_bic:.1f} >= {BIC_GATE:.0f}")
+            fails.append(f"not fitted, folds not computed (score test p {c.p_raw:.3g} >= {ALPHA})")
             c.reason = "; ".join(fails)
             continue
         if not (c.heldout_gain > MIN_GAIN):
@@ -438,25 +439,15 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
     return Screen(out, states, Gs)
 
 
-def delta_bic(state: State, fitted: FitResult, k_new: int) -> float:
-    """BIC of the fit with k_new more parameters minus the BIC of ``state``."""
-    n_obs = state.resid.size
-    return float(n_obs * math.log(max(fitted.rss, 1e-300) / max(state.fit.rss, 1e-300))
-                 + k_new * math.log(n_obs))
-
-
-def fitted_only(adapter: ModelAdapter, ds: Dataset, state: State, comp1: Composite,
-                eff: Effect, x_start: np.ndarray, st: ScoreTest, n_folds: int) -> Candidate:
-    """The row of a candidate whose raw score-test p is >= ALPHA: fitted (its parameters and
-    delta BIC are reported) but not cross-validated. It fails gate 1 whatever the folds would
-    say (Holm only raises a p-value, so p_adj >= p_raw >= ALPHA), and the folds' refits and
-    trust checks were about half of such a candidate's time (0.22 of 0.51 s CPU for grouser on
-    benchmarks/diagnose.py). Its held-out figures are NaN; passes stays False."""
-    res = fit(comp1, ds, np.arange(ds.n), state.weights, x_start, max_nfev=CANDIDATE_NFEV)
-    params = {k: float(v) for k, v in zip(eff.parameters, res.x[comp1.slices[-1]])}
-    return Candidate(eff.name, float("nan"), st.p, float("nan"),
-                     delta_bic(state, res, comp1.x0.size - state.comp.x0.size), 0, n_folds,
-                     False, params, st.kind, float("nan"), t_stat=st.t, folds_computed=False)
+def untested_row(name: str, st: ScoreTest, n_folds: int) -> Candidate:
+    """The row of a candidate whose raw score-test p is >= ALPHA: it fails gate 1 whatever the
+    rest would say (Holm only raises a p-value, so p_adj >= p_raw >= ALPHA), so it is neither
+    fitted nor cross-validated, as the term proposal treats its library terms. The refit from
+    the Gauss-Newton start, the folds and their trust checks were 0.5 s CPU of each such
+    candidate on benchmarks/diagnose.py (10 000 samples). Its parameters are empty and its
+    held-out figures and delta BIC NaN; passes stays False."""
+    return Candidate(name, float("nan"), st.p, float("nan"), float("nan"), 0, n_folds, False, {},
+                     st.kind, float("nan"), t_stat=st.t, folds_computed=False)
 
 
 # ------------------------------------------------------------------------------ selection
