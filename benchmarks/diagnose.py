@@ -44,8 +44,10 @@ def main() -> None:
     dt = time.perf_counter() - t0
     dc = time.process_time() - c0
     n_c = sum(c.test_kind != "not-testable" for c in res.candidates)
+    n_f = sum(c.folds_computed and c.test_kind != "not-testable" for c in res.candidates)
     print(f"soil: {res.data['n_samples']} samples x {len(res.data['outputs'])} outputs, "
-          f"{n_c} candidates screened (score test, leave-one-run-out, BIC), black box, views: "
+          f"{n_c} candidates screened (score test; the {n_f} with p < 0.05 fitted, "
+          f"leave-one-run-out, BIC), black box, views: "
           f"{dt:.1f} s, {dc:.1f} s CPU (goal < 5 s CPU) -> {res.verdict} {res.effect}"
           + (f" (bootstrap B={B})" if B else ""))
     # mcr: 6 VFR runs, ~6000 increasing-rate samples; repeat twice for ~12k

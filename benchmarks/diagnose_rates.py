@@ -13,7 +13,7 @@ Each line also keeps every candidate's gate figures (p_adj, held-out gain, activ
 delta BIC), so a change of the gates can be re-scored on the same replicates
 (``--summary FILE --gates GAIN,SHARE,BIC[,ALPHA[,BIG_GAIN,SHARE_BIG]]``: the first-step
 verdict the engine's selection rule gives with those gate values). A candidate whose raw
-score-test p was >= 0.05 was neither fitted nor cross-validated (engine.untested_row: no
+score-test p was >= 0.05 was neither fitted nor cross-validated (engine.py UNTESTED: no
 held-out gain or delta BIC, ``folds_computed`` false, raw p kept as ``p_raw``); it fails at
 any ALPHA <= its p_adj (p_adj >= p_raw), and a replicate where it would reach gate 1 at a
 larger ALPHA is counted as not re-scorable, not decided.

@@ -145,7 +145,7 @@ def verdict_message(verdict: str, effect: str | None, cands: list[Candidate],
                      "(--effects-file)")
     else:
         tested = [c for c in cands if c.test_kind != "not-testable"]
-        # a candidate whose raw score-test p is >= 0.05 has no folds (engine.untested_row)
+        # a candidate whose raw score-test p is >= 0.05 has no folds (engine UNTESTED)
         best = max((c for c in tested if math.isfinite(c.heldout_gain)),
                    key=lambda c: c.heldout_gain, default=None)
         tail = (f" (best candidate {best.name}: held-out gain {100 * best.heldout_gain:+.1f} %)" if best

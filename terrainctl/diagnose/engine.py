@@ -28,7 +28,6 @@ from .model import (
     stack_targets,
 )
 from .stats import (
-    ScoreTest,
     andrews_bandwidth,
     hac_meat,
     holm,
@@ -51,6 +50,9 @@ ACTIVE_RMS = 0.25        # a fold 'sees' an effect whose term moves it by 0.25 n
 MIN_ACTIVE_FOLDS = 3
 BIC_GATE = -10.0         # secondary gate
 CANDIDATE_NFEV = 60      # candidates start one Gauss-Newton step from their optimum
+# UNTESTED: a candidate with raw score-test p >= ALPHA fails gate 1 whatever follows (Holm only
+# raises p), so screen neither fits nor cross-validates it (empty params, NaN gain and delta BIC,
+# folds_computed False), as the term proposal does: 0.5 s CPU each on benchmarks/diagnose.py.
 
 
 # ------------------------------------------------------------------------------ metrics
@@ -345,8 +347,7 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
 
     n_tests: size of the family Holm corrects for when ``candidates`` are the smallest-p
     members of a larger one (term proposal screens the best few of its library).
-    folds_for_all: fit and cross-validate every candidate; by default one whose raw
-    score-test p is >= ALPHA is neither (untested_row).
+    folds_for_all: fit and cross-validate also the candidates with raw p >= ALPHA (UNTESTED).
 
     Long because each candidate runs one fixed sequence (score test, refit from the
     Gauss-Newton start, held-out gain, the folds where it acts) whose intermediate arrays all
@@ -381,8 +382,9 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
             out.append(Candidate(eff.name, float("nan"), float("nan"), float("nan"), float("nan"), 0,
                                  K, False, {}, "not-testable", float("nan"), reason=reason))
             continue
-        if not folds_for_all and not (st.p < ALPHA):
-            out.append(untested_row(eff.name, st, K))
+        if not folds_for_all and not (st.p < ALPHA):     # UNTESTED
+            out.append(Candidate(eff.name, float("nan"), st.p, float("nan"), float("nan"), 0, K,
+                                 False, {}, st.kind, float("nan"), t_stat=st.t, folds_computed=False))
             continue
         x_start = gauss_newton_start(state, comp1, G, ds)
         s1 = build_state(adapter, ds, comp1.effects, state.weights, x_start, exact_cv=exact_cv,
@@ -422,8 +424,8 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
         if not (p < ALPHA):
             fails.append(f"score test p_adj {p:.3g} >= {ALPHA}")
         if not c.folds_computed:
-            fails.append(f"not fitted, folds not computed (score test p {c.p_raw:.3g} >= {ALPHA})")
-            c.reason = "; ".join(fails)
+            skip = f"not fitted, folds not computed (score test p {c.p_raw:.3g} >= {ALPHA})"
+            c.reason = "; ".join([*fails, skip])
             continue
         if not (c.heldout_gain > MIN_GAIN):
             fails.append(f"held-out gain {100 * c.heldout_gain:.1f} % <= {100 * MIN_GAIN:.1f} %")
@@ -437,17 +439,6 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
         c.passes = not fails
         c.reason = "passes all three gates" if c.passes else "; ".join(fails)
     return Screen(out, states, Gs)
-
-
-def untested_row(name: str, st: ScoreTest, n_folds: int) -> Candidate:
-    """The row of a candidate whose raw score-test p is >= ALPHA: it fails gate 1 whatever the
-    rest would say (Holm only raises a p-value, so p_adj >= p_raw >= ALPHA), so it is neither
-    fitted nor cross-validated, as the term proposal treats its library terms. The refit from
-    the Gauss-Newton start, the folds and their trust checks were 0.5 s CPU of each such
-    candidate on benchmarks/diagnose.py (10 000 samples). Its parameters are empty and its
-    held-out figures and delta BIC NaN; passes stays False."""
-    return Candidate(name, float("nan"), st.p, float("nan"), float("nan"), 0, n_folds, False, {},
-                     st.kind, float("nan"), t_stat=st.t, folds_computed=False)
 
 
 # ------------------------------------------------------------------------------ selection
