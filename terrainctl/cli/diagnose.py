@@ -91,6 +91,8 @@ def _print_human(d: dict) -> None:
     for c in d["candidates"]:
         mark = "ACCEPTED" if c["accepted"] else ("passes" if c["passes_gates"] else "")
         why = mark or c["reason"].split("; ")[0]
+        if not c.get("folds_computed", True):
+            why += "; not fitted, folds not computed"
         folds = (f"{c['folds_improved_active']}/{c['folds_active']}"
                  if c["test"] != "not-testable" and c.get("folds_computed", True) else "-")
         pb = f" {_num(c.get('p_boot'), '.2g'):>7}" if boot else ""
