@@ -13,6 +13,9 @@ Each line also keeps every candidate's gate figures (p_adj, held-out gain, activ
 delta BIC), so a change of the gates can be re-scored on the same replicates
 (``--summary FILE --gates GAIN,SHARE,BIC[,ALPHA[,BIG_GAIN,SHARE_BIG]]``: the first-step
 verdict the engine's selection rule gives with those gate values).
+``--classify FILE [FILE...] [--gates ...]``: every false alarm and every missed or misnamed
+plant, with the gates the deciding candidates fail and the case's draws (rho, noise, wheel,
+slip programme, n, k), to see which gate or which draws decide before changing anything.
 """
 
 from __future__ import annotations
@@ -29,6 +32,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 DURATION_S = 10.0   # per run (8 runs, 10 Hz: 800 samples)
 
 
+def gate_fails(c: dict, gain: float, share: float, bic: float, alpha: float = 0.05,
+               big_gain: float = math.inf, share_big: float = 0.5) -> list[str]:
+    """The gates candidate ``c`` (a recorded row) fails under these gate values, as redecide
+    applies them: "p", "gain", "folds", "bic"."""
+    need = max(3, math.ceil((share_big if c["gain"] > big_gain else share) * c["folds_active"]))
+    fails = [] if c["p_adj"] < alpha else ["p"]
+    fails += [] if c["gain"] > gain else ["gain"]
+    fails += [] if c["folds_active"] >= 3 and c["folds_improved_active"] >= need else ["folds"]
+    return fails + ([] if c["dbic"] < bic else ["bic"])
+
+
 def redecide(row: dict, gain: float, share: float, bic: float, alpha: float = 0.05,
              big_gain: float = math.inf, share_big: float = 0.5) -> tuple[str, str | None]:
     """The first-step verdict under other gate values, from the recorded candidate figures
@@ -37,17 +51,42 @@ def redecide(row: dict, gain: float, share: float, bic: float, alpha: float = 0.
     as recorded, and the black box is not re-run on the model a changed choice leaves)."""
     if row["verdict"] == "unexplained-structure":
         return row["verdict"], row["effect"]
-    passing = []
-    for c in row.get("candidates", []):
-        if c["test"] == "not-testable":
-            continue
-        need = max(3, math.ceil((share_big if c["gain"] > big_gain else share) * c["folds_active"]))
-        if (c["p_adj"] < alpha and c["gain"] > gain and c["folds_active"] >= 3
-                and c["folds_improved_active"] >= need and c["dbic"] < bic):
-            passing.append(c)
+    passing = [c for c in row.get("candidates", []) if c["test"] != "not-testable"
+               and not gate_fails(c, gain, share, bic, alpha, big_gain, share_big)]
     if not passing:
         return "no-missing-effect", None
     return "missing-effect", max(passing, key=lambda c: c["gain"])["name"]
+
+
+def classify(rows: list[dict], gates: tuple[float, ...]) -> str:
+    """One block per false alarm and per missed or misnamed plant: the case's draws, the
+    verdict under ``gates``, and the figures of the candidates that decide it (the planted
+    effect's own row for a miss; every candidate with p_adj < 0.2 or a gain above 1 % for an
+    alarm)."""
+    out = []
+    for r in rows:
+        if "candidates" not in r:
+            continue
+        verdict, effect = redecide(r, *gates)
+        planted = r["planted"] if r["effect_size"] > 0 else None
+        if (planted is None and verdict == "no-missing-effect") or (planted and effect == planted):
+            continue
+        kind = "ALARM" if planted is None else ("MISS" if verdict != "missing-effect" else "WRONG")
+        out.append(f"{kind} seed {r['seed']} replicate {r['replicate']} planted {planted or 'none'} -> "
+                   f"{effect or verdict}: rho {r['rho']:.2f}, noise {r['noise']:.2f}x, wheel "
+                   f"{r['radius']:g}x{r['width']:g} m, n {r['n']:.2f}, k {1000 * r['k']:.1f} mm, "
+                   f"c {r['c'] / 1000:.1f} kPa, phi {r['phi_deg']:.0f} deg"
+                   + (f", slip {r['sweep']}" if "sweep" in r else ""))
+        for c in r["candidates"]:
+            if c["test"] == "not-testable":
+                continue
+            if c["name"] == planted or (planted is None and (c["p_adj"] < 0.2 or c["gain"] > 0.01)) \
+                    or c["name"] == effect:
+                fails = gate_fails(c, *gates)
+                out.append(f"    {c['name']}: p_adj {c['p_adj']:.2g}, gain {100 * c['gain']:.1f} %, "
+                           f"better in {c['folds_improved_active']}/{c['folds_active']} active folds, "
+                           f"dBIC {c['dbic']:.0f}; fails {', '.join(fails) or 'none'}")
+    return "\n".join(out) if out else "no false alarm and no missed plant"
 
 
 def summary(rows: list[dict], gates: tuple[float, ...] | None = None) -> str:
@@ -90,15 +129,21 @@ def summary(rows: list[dict], gates: tuple[float, ...] | None = None) -> str:
 
 
 def main() -> None:
-    if "--summary" in sys.argv:
-        rest = sys.argv[sys.argv.index("--summary") + 1:]
+    mode = next((m for m in ("--summary", "--classify") if m in sys.argv), None)
+    if mode is not None:
+        rest = sys.argv[sys.argv.index(mode) + 1:]
         files = [a for k, a in enumerate(rest) if not a.startswith("--")
                  and not (k > 0 and rest[k - 1] == "--gates")]
         rows = [json.loads(x) for f in files for x in Path(f).read_text().splitlines() if x]
         gates = None
         if "--gates" in sys.argv:
             gates = tuple(float(v) for v in sys.argv[sys.argv.index("--gates") + 1].split(","))
-        print(summary(rows, gates))
+        if mode == "--classify":
+            from terrainctl.diagnose import engine as e
+            shipped = (e.MIN_GAIN, e.FOLD_SHARE, e.BIC_GATE, e.ALPHA, e.BIG_GAIN, e.FOLD_SHARE_BIG)
+            print(classify(rows, gates or shipped))
+        else:
+            print(summary(rows, gates))
         return
     from terrainctl.diagnose import diagnose
     from tests.diagnose.independent_wheel import (
@@ -109,7 +154,7 @@ def main() -> None:
     )
 
     out = Path(sys.argv[1])
-    arg = lambda name, d: int(sys.argv[sys.argv.index(name) + 1]) if name in sys.argv else d  # noqa: E731
+    arg = lambda name, d: int(sys.argv[sys.argv.index(name) + 1]) if name in sys.argv else d
     n_null, n_eff, seed = arg("--nulls", 60), arg("--effects", 10), arg("--seed", 0)
     only = sys.argv[sys.argv.index("--only") + 1].split(",") if "--only" in sys.argv else EFFECTS
     design = sys.argv[sys.argv.index("--design") + 1] if "--design" in sys.argv else "issue"
@@ -127,7 +172,7 @@ def main() -> None:
             row = {"seed": seed, "replicate": int(k), "effect_size": size, "planted": planted,
                    "magnitude": truth["magnitude"], "verdict": res.verdict,
                    "effect": res.effect, "seconds": time.process_time() - t0,
-                   "n": case.n, "c": case.c, "phi_deg": math.degrees(case.phi), "k": case.k,
+                   "sweep": case.sweep, "n": case.n, "c": case.c, "phi_deg": math.degrees(case.phi), "k": case.k,
                    "c1": case.c1, "c2": case.c2, "radius": case.radius, "width": case.width,
                    "rho": case.rho, "noise": case.noise, "loads": [case.loads[0], case.loads[-1]],
                    "fit_c": res.baseline["params"].get("c"), "fit_phi": res.baseline["params"].get("phi"),
@@ -135,7 +180,8 @@ def main() -> None:
                    "candidates": [{"name": c.name, "p_adj": c.p_adj, "gain": c.heldout_gain,
                                    "folds_active": c.folds_active, "test": c.test_kind,
                                    "folds_improved_active": c.folds_improved_active,
-                                   "dbic": c.delta_bic, "passes": c.passes} for c in res.candidates]}
+                                   "dbic": c.delta_bic, "passes": c.passes, "params": c.params}
+                                  for c in res.candidates]}
             fh.write(json.dumps(row) + "\n")
             fh.flush()
     rows = [json.loads(x) for x in out.read_text().splitlines() if x]
