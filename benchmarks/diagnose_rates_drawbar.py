@@ -13,6 +13,7 @@ level without re-running (Holm over the same candidates; the black box is not re
 whose only passing candidate fails the new level counts as no-missing-effect).
 Run: nice -n 10 python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --replicates 200
 Summary: python benchmarks/diagnose_rates_models.py --summary OUT.jsonl
+Declared: nice -n 10 python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --declared-noise
 Re-scored: python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --summary --alpha 0.01
 Absorbed: python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --absorbed 12
 """
@@ -103,6 +104,8 @@ def main() -> None:
     ap.add_argument("--replicates", type=int, default=200)
     ap.add_argument("--effects-every", type=int, default=4)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--declared-noise", action="store_true",
+                    help="the logs declare the cases' nominal noise sds (sensors.noise_sd)")
     ap.add_argument("--absorbed", type=int, metavar="N",
                     help="only print how much of each planted effect K1..K3 absorb, N cases")
     ap.add_argument("--summary", action="store_true", help="only summarise OUT.jsonl")
@@ -116,14 +119,19 @@ def main() -> None:
         rows = [json.loads(x) for x in a.out.read_text().splitlines() if x]
         print(summary(rescore(rows, a.alpha) if a.alpha is not None else rows))
         return
-    run(a.out, "drawbar", a.replicates, a.seed, a.effects_every)
+    run(a.out, "drawbar", a.replicates, a.seed, a.effects_every, a.declared_noise)
     print(summary([json.loads(x) for x in a.out.read_text().splitlines() if x]))
 
 
-def run(out: Path, model: str, replicates: int, seed: int, effects_every: int = 1) -> None:
+def run(out: Path, model: str, replicates: int, seed: int, effects_every: int = 1,
+        declared_noise: bool = False) -> None:
     """Append replicates 0..replicates-1 of ``model`` (mcr, drawbar) to ``out``, skipping
-    those already there; a replicate is written whole and flushed."""
+    those already there; a replicate is written whole and flushed. ``declared_noise``
+    (drawbar): each log declares its case's nominal noise sds in its metadata."""
+    import numpy as np
+
     from terrainctl.diagnose import diagnose
+    from tests.diagnose.independent_drawbar import declare_noise, draw_case
     done = set()
     if out.exists():
         done = {r["replicate"] for r in map(json.loads, out.read_text().splitlines()) if r}
@@ -135,6 +143,9 @@ def run(out: Path, model: str, replicates: int, seed: int, effects_every: int = 
             for eff, logs, info in _cases(model, k, seed):
                 if eff is not None and k % effects_every:
                     break      # the generator simulates lazily: no effect is simulated
+                if declared_noise:    # the replicate's case, drawn as _cases draws it
+                    case = draw_case(np.random.default_rng([seed, k]))
+                    logs = [declare_noise(log, case) for log in logs]
                 t0 = time.process_time()
                 res = diagnose(logs, model, max_steps=1)
                 rows.append({"model": model, "replicate": k, "seed": seed, "effect": eff,

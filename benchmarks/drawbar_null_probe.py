@@ -5,9 +5,11 @@ thing changed, one line per variant with the verdict and the two largest held-ou
 Variants: base; white (the case's AR(1) noise made white, same marginal sd); off-CHANNEL (that
 sensor's noise off: wheel_torque, drawbar_pull, sinkage, normal_load); realised (the noise sds
 the fit assumes replaced by those the simulator realised: this reads the simulator's answer and
-is a probe of the estimator, never what diagnose does).
+is a probe of the estimator, never what diagnose does); declared (the case's nominal sds
+declared in the log's metadata, sensors.noise_sd, as a testbed owner would from a datasheet).
 
 Run: nice -n 10 python benchmarks/drawbar_null_probe.py 2,3,18 --variants base,white,off-wheel_torque,realised
+     nice -n 10 python benchmarks/drawbar_null_probe.py 2,3,18 --variants base,declared,realised
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ def variant(k: int, name: str, seed: int = 0) -> str:
         if name.startswith("off-"):
             idb.NOISE_SD[name[4:]] = 0.0
         log, _ = idb.simulate_case(case, seed=s)
+        if name == "declared":
+            idb.declare_noise(log, case)
         if name == "realised":
             ch = idb._channels(case, idb.programme(case, s), None, 0.0)
             real = {c: float(np.std(log[n].v - ch[n])) for c, n in CHANNELS.items()}

@@ -210,8 +210,11 @@ def count_runs(logs: list[Log]) -> int:
 
 
 # What a sensors table (a profile's [sensors], a metadata file's "sensors") may say: how a
-# motor-current sample meets the gyro in the MCR table (docs/profiles.md).
-SENSOR_KEYS = ("current_window", "current_delay")
+# motor-current sample meets the gyro in the MCR table, and the declared noise sd of the
+# testbed's force sensors (docs/profiles.md).
+SENSOR_KEYS = ("current_window", "current_delay", "noise_sd")
+# the channels whose noise the drawbar fit weighs (diagnose/drawbar_eiv.py)
+NOISE_SD_CHANNELS = ("drawbar_pull", "wheel_torque", "sinkage", "normal_load")
 
 
 @dataclass(frozen=True)
@@ -234,6 +237,33 @@ def parse_window(value: object, where: str) -> str | float:
         return float(value)
     raise InputError(f"{where}: current_window must be \"period\", \"instant\" or a length in "
                      f"seconds >= 0, not {value!r}")
+
+
+def parse_noise_sd(value: object, where: str) -> dict[str, float]:
+    """``noise_sd``: a table channel -> sd, a number in the channel's SI unit (N, N*m, m) or
+    text "VALUE UNIT" (e.g. "0.1 mm"); finite and >= 0. Returns SI values."""
+    from .channels import to_canonical
+    from .errors import ProfileError
+    if not isinstance(value, dict) or not value:
+        raise InputError(f"{where}: noise_sd must be a table of channel = sd, not {value!r}")
+    out = {}
+    for ch, v in value.items():
+        if ch not in NOISE_SD_CHANNELS:
+            raise InputError(f"{where}: noise_sd of {ch!r}: only {', '.join(NOISE_SD_CHANNELS)}")
+        factor, text = 1.0, v
+        if isinstance(v, str):
+            num, _, unit = v.strip().partition(" ")
+            try:
+                factor, text = to_canonical(ch, unit.strip() or CHANNELS[ch].unit)[0], float(num)
+            except (ValueError, ProfileError) as exc:
+                raise InputError(f"{where}: noise_sd of {ch} must be a number or \"VALUE UNIT\" "
+                                 f"in units of {CHANNELS[ch].unit} ({exc})") from None
+        if not isinstance(text, (int, float)) or isinstance(text, bool) or not np.isfinite(text) \
+                or text < 0:
+            raise InputError(f"{where}: noise_sd of {ch} must be a finite sd >= 0 "
+                             f"({CHANNELS[ch].unit}), not {v!r}")
+        out[ch] = float(text) * factor
+    return out
 
 
 def parse_delay(value: object, where: str) -> float:

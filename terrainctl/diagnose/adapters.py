@@ -278,10 +278,20 @@ class DrawbarAdapter(ModelAdapter):
         context: dict[str, Any] = {"wheel": wheel, "reference_soil": ref}
         if self.errors_in_variables:
             from . import drawbar_eiv
+            declared = drawbar_eiv.declared_noise_sds(logs)
             sd = drawbar_eiv.noise_sds(frame, pd.factorize(frame["run"])[0])
+            if len(declared) == len(sd):
+                sd = declared
+            elif declared:
+                # the estimates share one bias under coloured noise (only their ratios enter
+                # the fit): a declared figure next to them would tilt the ratio
+                notes.append(f"noise_sd declared for {', '.join(declared)} only: not used (the "
+                             "fit needs all of drawbar_pull, wheel_torque, sinkage, normal_load)")
+                declared = {}
             context.update(noise_sd=sd, k_ref=drawbar_eiv.reference_constants(frame, wheel.radius))
-            notes.append("drawbar form fitted by orthogonal distance (inputs noisy): noise sd from "
-                         f"second differences DP {sd['DP']:.3g} N, T {sd['T']:.3g} N*m, "
+            how = "declared by the logs (sensors.noise_sd)" if declared else "from second differences"
+            notes.append(f"drawbar form fitted by orthogonal distance (inputs noisy): noise sd {how} "
+                         f"DP {sd['DP']:.3g} N, T {sd['T']:.3g} N*m, "
                          f"z {1e3 * sd['z']:.3g} mm, W {sd['W']:.3g} N")
         problem = Problem(params=self.params, context=context, outputs=self.outputs,
                           primary=self.primary)

@@ -17,7 +17,8 @@ reference, so fit figures stay in newtons, while a K1 that gives up torque to a 
 pays for the noise variance it no longer carries. Under the null the score of a term then has
 mean zero whatever its correlation with T.
 
-Noise variances come from second differences within runs (MAD-based, robust to the jumps of
+Noise variances are those the logs declare (``[sensors] noise_sd``), else they come from
+second differences within runs (MAD-based, robust to the jumps of
 stepped slip programmes): for white noise var = 6 s^2. For AR(1) noise with coefficient rho the
 factor is 2 (1 - rho)(3 - rho) for every channel alike, and only the ratios of the variances
 enter the scale, so equally coloured sensors need no correction.
@@ -25,11 +26,13 @@ enter the scale, so equally coloured sensors need no correction.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import pandas as pd
+
+from ..log import Log
 
 MAD_TO_SD = 1.4826
 
@@ -66,6 +69,25 @@ def noise_sds(frame: pd.DataFrame, codes: np.ndarray) -> dict[str, float]:
             d = d - X @ np.linalg.lstsq(X, d, rcond=None)[0]
         out[c] = _mad_sd(d) / np.sqrt(6.0)
     return out
+
+
+SHORT_NAMES = {"drawbar_pull": "DP", "wheel_torque": "T", "sinkage": "z", "normal_load": "W"}
+
+
+def declared_noise_sds(logs: Sequence[Log]) -> dict[str, float]:
+    """The sensor noise sds the logs declare (``[sensors] noise_sd`` of a profile or the
+    metadata file: a datasheet's or a calibration's figure, docs/profiles.md), keyed DP, T,
+    z, W; the fit uses them instead of the estimate. A channel counts only when every log
+    declares it; logs that differ give their root mean square."""
+    from ..log import parse_noise_sd
+    per_log = []
+    for log in logs:
+        sensors = (log.meta.get("metadata") or {}).get("sensors") or {}
+        raw = sensors.get("noise_sd") if isinstance(sensors, dict) else None
+        per_log.append(parse_noise_sd(raw, f"{log.label}: sensors") if raw is not None else {})
+    common = set.intersection(*(set(d) for d in per_log)) if per_log else set()
+    return {SHORT_NAMES[c]: float(np.sqrt(np.mean([d[c] ** 2 for d in per_log])))
+            for c in sorted(common)}
 
 
 def form(theta: Mapping[str, float], data: pd.DataFrame, radius: float) -> np.ndarray:

@@ -176,7 +176,7 @@ def check_sensors(sensors: Any, origin: str, strict: bool = True) -> dict[str, A
     """A profile's or metadata file's ``sensors`` table with its pairing keys validated
     (ProfileError on a mistake). ``strict`` (profiles): no other keys; a metadata file's
     ``sensors`` may also describe placement and keeps its other keys as they are."""
-    from ..log import SENSOR_KEYS, parse_delay, parse_window
+    from ..log import SENSOR_KEYS, parse_delay, parse_noise_sd, parse_window
     if not isinstance(sensors, dict):
         raise ProfileError(f"{origin}: [sensors] must be a table")
     unknown = sorted(set(sensors) - set(SENSOR_KEYS))
@@ -189,6 +189,8 @@ def check_sensors(sensors: Any, origin: str, strict: bool = True) -> dict[str, A
             out["current_window"] = parse_window(sensors["current_window"], f"{origin}: [sensors]")
         if "current_delay" in sensors:
             out["current_delay"] = parse_delay(sensors["current_delay"], f"{origin}: [sensors]")
+        if "noise_sd" in sensors:
+            out["noise_sd"] = parse_noise_sd(sensors["noise_sd"], f"{origin}: [sensors]")
     except TerrainctlError as exc:
         raise ProfileError(str(exc)) from None
     return out

@@ -233,6 +233,14 @@ def programme(case: DrawbarCase, seed: int, duration: float = 10.0, rate_hz: flo
     return out
 
 
+def declare_noise(log: Log, case: DrawbarCase) -> Log:
+    """The testbed owner's datasheet figures in the log's metadata: the case's NOMINAL
+    (population) sensor noise sds as ``sensors.noise_sd``, never the ones a log realised."""
+    log.meta.setdefault("metadata", {}).setdefault("sensors", {})["noise_sd"] = {
+        n: NOISE_SD[n] * case.noise for n in ("drawbar_pull", "wheel_torque", "sinkage", "normal_load")}
+    return log
+
+
 def simulate_case(case: DrawbarCase, seed: int, effect: str | None = None, effect_size: float = 0.0,
                   duration: float = 10.0) -> tuple[Log, dict]:
     """A testbed log (one run per load); ``effect`` hidden at ``effect_size``."""

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pandas as pd
+import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
@@ -102,3 +103,41 @@ def test_planted_grouser_named_with_its_sign():
     a = res.candidates[0].params["a"]
     assert a > 0 and 0.5 < a / truth["value"] < 2.0, (a, truth["value"])
     assert math.isfinite(res.baseline["heldout_rmse"])
+
+
+def _declared_case(k: int = 0):
+    from .independent_drawbar import declare_noise
+    rng = np.random.default_rng([0, k])
+    case = draw_case(rng)
+    log, _ = simulate_case(case, seed=int(rng.integers(2**31)))
+    return case, log, declare_noise
+
+
+def test_declared_noise_sds_replace_the_estimate():
+    case, log, declare_noise = _declared_case()
+    estimated = DrawbarAdapter().dataset([log]).problem.context["noise_sd"]
+    ds = DrawbarAdapter().dataset([declare_noise(log, case)])
+    sd = ds.problem.context["noise_sd"]
+    # the datasheet's figures, exactly, in SI, keyed as the fit keys them
+    assert sd == pytest.approx({"DP": 0.3 * case.noise, "T": 0.02 * case.noise,
+                                "z": 1e-4 * case.noise, "W": 0.4 * case.noise})
+    assert sd != pytest.approx(estimated)
+    assert any("noise sd declared by the logs" in n for n in ds.notes)
+
+
+def test_a_partial_declaration_is_not_mixed_with_estimates():
+    case, log, _ = _declared_case()
+    estimated = DrawbarAdapter().dataset([log]).problem.context["noise_sd"]
+    log.meta.setdefault("metadata", {})["sensors"] = {"noise_sd": {"wheel_torque": 0.02}}
+    ds = DrawbarAdapter().dataset([log])
+    assert ds.problem.context["noise_sd"] == pytest.approx(estimated)
+    assert any("declared for T only: not used" in n for n in ds.notes)
+
+
+def test_a_bad_declaration_in_a_logs_metadata_is_a_one_line_input_error():
+    from terrainctl.errors import InputError
+    _, log, _ = _declared_case()
+    log.meta["metadata"] = {"sensors": {"noise_sd": {"sinkage": "-0.1 mm"}}}
+    with pytest.raises(InputError, match="noise_sd of sinkage") as exc:
+        DrawbarAdapter().dataset([log])
+    assert "\n" not in str(exc.value)

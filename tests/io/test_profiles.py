@@ -140,3 +140,28 @@ def test_bad_pairing_in_a_metadata_file_is_an_input_error(tmp_path):
     from terrainctl.errors import InputError
     with pytest.raises(InputError, match="current_window"):
         _pairing_log(tmp_path, "", {"sensors": {"current_window": "sometimes"}})
+
+
+def test_noise_sd_declared_in_a_profile_and_a_metadata_file(tmp_path):
+    prof = parse_profile('name = "x"\n[sensors]\nnoise_sd = { drawbar_pull = 0.3, '
+                         'wheel_torque = "20 mN*m", sinkage = "0.1 mm", normal_load = 0.4 }\n')
+    assert prof.sensors["noise_sd"] == pytest.approx(
+        {"drawbar_pull": 0.3, "wheel_torque": 0.02, "sinkage": 1e-4, "normal_load": 0.4})
+    log = _pairing_log(tmp_path, "", {"sensors": {"noise_sd": {"sinkage": "0.2 mm"}}})
+    assert log.meta["metadata"]["sensors"]["noise_sd"] == pytest.approx({"sinkage": 2e-4})
+
+
+@pytest.mark.parametrize("value, needle", [
+    ("0.3", "table"), ("{ gyro_z = 0.1 }", "only drawbar_pull"), ("{ sinkage = -1e-4 }", ">= 0"),
+    ('{ sinkage = "0.1 N" }', "VALUE UNIT"), ('{ sinkage = "lots" }', "VALUE UNIT"),
+    ("{ sinkage = nan }", "finite"), ("{ sinkage = true }", "finite")])
+def test_bad_noise_sd(value, needle):
+    with pytest.raises(ProfileError, match=needle) as exc:
+        parse_profile(f'name = "x"\n[sensors]\nnoise_sd = {value}\n')
+    assert "\n" not in str(exc.value)
+
+
+def test_bad_noise_sd_in_a_metadata_file_is_an_input_error(tmp_path):
+    from terrainctl.errors import InputError
+    with pytest.raises(InputError, match="noise_sd"):
+        _pairing_log(tmp_path, "", {"sensors": {"noise_sd": {"wheel_torque": "-3 N*m"}}})
