@@ -141,3 +141,14 @@ def test_a_bad_declaration_in_a_logs_metadata_is_a_one_line_input_error():
     with pytest.raises(InputError, match="noise_sd of sinkage") as exc:
         DrawbarAdapter().dataset([log])
     assert "\n" not in str(exc.value)
+
+
+def test_declared_noise_removes_a_coloured_null_alarm():
+    # Replicate 18 of the benchmark family (rho 0.85): the second-difference ratio s_T/s_DP is
+    # off and rate-shear passes every gate (p 5e-4, +5.2 %); with the case's nominal sds
+    # declared, as a datasheet gives them, the tilt goes (benchmarks/drawbar_null_probe.py 18
+    # --variants base,declared)
+    case, log, declare_noise = _declared_case(18)
+    assert diagnose([log], "drawbar", max_steps=1).verdict == "missing-effect"
+    res = diagnose([declare_noise(log, case)], "drawbar", max_steps=1)
+    assert res.verdict == "no-missing-effect", res.message
