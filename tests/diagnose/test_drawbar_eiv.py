@@ -126,7 +126,7 @@ def test_declared_noise_sds_replace_the_estimate():
 
 
 def test_a_partial_declaration_is_not_mixed_with_estimates():
-    case, log, _ = _declared_case()
+    _, log, _ = _declared_case()
     estimated = DrawbarAdapter().dataset([log]).problem.context["noise_sd"]
     log.meta.setdefault("metadata", {})["sensors"] = {"noise_sd": {"wheel_torque": 0.02}}
     ds = DrawbarAdapter().dataset([log])
