@@ -224,8 +224,12 @@ def test_stale_temporaries_of_the_same_target_are_removed(robot_csv, tmp_path):
     assert remove_stale_temporaries(tmp_path / "other.csv") == [other]
 
 
+# A run under nohup inherits SIGHUP ignored, and the command rightly leaves an ignored signal
+# alone; the writer starts from the default dispositions, as a command typed at a terminal does.
 _SLOW_WRITER = """
-import sys, time
+import signal, sys, time
+signal.signal(signal.SIGTERM, signal.SIG_DFL)
+signal.signal(signal.SIGHUP, signal.SIG_DFL)
 from pathlib import Path
 import typer
 from terrainctl.cli.common import handle_errors
