@@ -63,11 +63,10 @@ def redecide(row: dict, gain: float, share: float, bic: float, alpha: float = 0.
     for c in row.get("candidates", []):
         if c["test"] == "not-testable":
             continue
-        if not c.get("folds_computed", True):
-            if c["p_adj"] < alpha:          # gate 1 passed at this alpha, but no folds recorded
-                return "not-rescorable", c["name"]
-            continue
-        if not gate_fails(c, gain, share, bic, alpha, big_gain, share_big):
+        fails = gate_fails(c, gain, share, bic, alpha, big_gain, share_big)
+        if fails == ["not computed"]:   # gate 1 passed at this alpha, but no folds recorded
+            return "not-rescorable", c["name"]
+        if not fails:
             passing.append(c)
     if not passing:
         return "no-missing-effect", None
