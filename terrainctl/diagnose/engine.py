@@ -18,6 +18,7 @@ from scipy.optimize import lsq_linear
 
 from ..threads import single_thread
 from .effects import Effect
+from .gates import DEFAULT_GATES
 from .model import (
     Composite,
     Dataset,
@@ -35,22 +36,16 @@ from .stats import (
     score_test,
 )
 
-ALPHA = 0.05
-# Held-out MSE gain needed. diagnose.md used 1 %; on 15 s testbed runs 1 % let 2 of 20 null
-# replicates through (a 1-2 mm shear-radius change fits errors-in-variables structure of the
-# noisy slip and sinkage), 2.5 % none, while every planted effect gains >= 3 %.
-MIN_GAIN = 0.025
-FOLD_SHARE = 0.75        # ... and better in at least this share of folds (6 of 8)
-# ... or in half of them when the held-out gain exceeds 15 %: an effect that acts mainly in a
-# few runs (rate-dependent shear at the slowest and fastest carriage speeds) improves those a
-# lot and leaves the rest at noise level (a 27 % gain in 4 of 7 folds). On 200 independent
-# null campaigns no candidate gained more than 10 % (docs/diagnose.md, independent simulator).
-BIG_GAIN, FOLD_SHARE_BIG = 0.15, 0.5
+# The gates' values are the adapter's (``ModelAdapter.gates``); these names are the defaults.
+ALPHA = DEFAULT_GATES.alpha
+MIN_GAIN = DEFAULT_GATES.min_gain
+FOLD_SHARE = DEFAULT_GATES.fold_share
+BIG_GAIN, FOLD_SHARE_BIG = DEFAULT_GATES.big_gain, DEFAULT_GATES.fold_share_big
 ACTIVE_RMS = 0.25        # a fold 'sees' an effect whose term moves it by 0.25 noise sd (RMS)
-MIN_ACTIVE_FOLDS = 3
-BIC_GATE = -10.0         # secondary gate
+MIN_ACTIVE_FOLDS = DEFAULT_GATES.min_active_folds
+BIC_GATE = DEFAULT_GATES.bic
 CANDIDATE_NFEV = 60      # candidates start one Gauss-Newton step from their optimum
-# UNTESTED: a candidate with raw score-test p >= ALPHA fails gate 1 whatever follows (Holm only
+# UNTESTED: a candidate with raw score-test p >= alpha fails gate 1 whatever follows (Holm only
 # raises p), so screen neither fits nor cross-validates it (empty params, NaN gain and delta BIC,
 # folds_computed False), as the term proposal does: 0.5 s CPU each on benchmarks/diagnose.py.
 
@@ -353,6 +348,7 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
     Gauss-Newton start, held-out gain, the folds where it acts) whose intermediate arrays all
     feed its row, and the gates are one pass over the rows after Holm's correction."""
     adapter = adapter.bound(ds)
+    gates = adapter.gates
     n_out = len(ds.outputs)
     allrows = np.arange(ds.n)
     out: list[Candidate] = []
@@ -382,7 +378,7 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
             out.append(Candidate(eff.name, float("nan"), float("nan"), float("nan"), float("nan"), 0,
                                  K, False, {}, "not-testable", float("nan"), reason=reason))
             continue
-        if not folds_for_all and not (st.p < ALPHA):     # UNTESTED
+        if not folds_for_all and not (st.p < gates.alpha):     # UNTESTED
             out.append(Candidate(eff.name, float("nan"), st.p, float("nan"), float("nan"), 0, K,
                                  False, {}, st.kind, float("nan"), t_stat=st.t, folds_computed=False))
             continue
@@ -420,22 +416,12 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
         c.p_adj = float(p)
         if c.test_kind == "not-testable":
             continue
-        fails = []
-        if not (p < ALPHA):
-            fails.append(f"score test p_adj {p:.3g} >= {ALPHA}")
         if not c.folds_computed:
-            skip = f"not fitted, folds not computed (score test p {c.p_raw:.3g} >= {ALPHA})"
-            c.reason = "; ".join([*fails, skip])
+            c.reason = (f"score test p_adj {p:.3g} >= {gates.alpha:g}; not fitted, folds not "
+                        f"computed (score test p {c.p_raw:.3g} >= {gates.alpha:g})")
             continue
-        if not (c.heldout_gain > MIN_GAIN):
-            fails.append(f"held-out gain {100 * c.heldout_gain:.1f} % <= {100 * MIN_GAIN:.1f} %")
-        share = FOLD_SHARE_BIG if c.heldout_gain > BIG_GAIN else FOLD_SHARE
-        need = max(MIN_ACTIVE_FOLDS, math.ceil(share * c.folds_active))
-        if c.folds_active < MIN_ACTIVE_FOLDS or c.folds_improved_active < need:
-            fails.append(f"better in {c.folds_improved_active} of {c.folds_active} folds where it "
-                         f"acts (need {need})")
-        if not (c.delta_bic < BIC_GATE):
-            fails.append(f"delta BIC {c.delta_bic:.1f} >= {BIC_GATE:.0f}")
+        fails = gates.failures(p, c.heldout_gain, c.folds_active, c.folds_improved_active,
+                               c.delta_bic)
         c.passes = not fails
         c.reason = "passes all three gates" if c.passes else "; ".join(fails)
     return Screen(out, states, Gs)

@@ -14,6 +14,7 @@ from scipy.optimize import least_squares
 
 from ..errors import NotEnoughDataError
 from .effects import Base, Effect
+from .gates import DEFAULT_GATES, Gates
 
 
 @dataclass(frozen=True)
@@ -141,6 +142,7 @@ class ModelAdapter(abc.ABC):
     not_features: tuple[str, ...] = ()
     columns_doc: dict[str, str] = {}
     context: dict[str, Any] = {}
+    gates: Gates = DEFAULT_GATES   # the three gates' thresholds, calibrated per model
 
     @abc.abstractmethod
     def predict(self, theta: dict[str, float], data: pd.DataFrame) -> dict[str, np.ndarray]:

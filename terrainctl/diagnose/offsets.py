@@ -26,15 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from .engine import (
-    ACTIVE_RMS,
-    ALPHA,
-    BIC_GATE,
-    FOLD_SHARE,
-    MIN_ACTIVE_FOLDS,
-    MIN_GAIN,
-    State,
-)
+from .engine import ACTIVE_RMS, State
+from .gates import DEFAULT_GATES, Gates
 from .model import Dataset
 from .stats import lag1_autocorr, run_slices, score_test
 
@@ -70,7 +63,8 @@ class Offsets:
                 + ("PASSES" if self.passes else self.reason))
 
 
-def screen_offsets(ds: Dataset, state: State, n_tests: int, unit: str = "") -> Offsets | None:
+def screen_offsets(ds: Dataset, state: State, n_tests: int, unit: str = "",
+                   gates: Gates = DEFAULT_GATES) -> Offsets | None:
     """The per-run offset candidate on ``state``'s primary residual (None: fewer than
     MIN_RUNS runs)."""
     slices = run_slices(ds.run_codes)
@@ -112,16 +106,8 @@ def screen_offsets(ds: Dataset, state: State, n_tests: int, unit: str = "") -> O
     rss1 = max(rss0 - sum(idx.size * m * m for idx, m in zip(slices, means)), 1e-300)
     n_obs = state.resid.size
     dbic = float(n_obs * math.log(rss1 / rss0) + len(slices) * math.log(n_obs))
-    fails = []
-    if not (p_adj < ALPHA):
-        fails.append(f"score test p_adj {p_adj:.3g} >= {ALPHA}")
-    if not (gain > MIN_GAIN):
-        fails.append(f"within-run held-out gain {100 * gain:.1f} % <= {100 * MIN_GAIN:.1f} %")
-    need = max(MIN_ACTIVE_FOLDS, math.ceil(FOLD_SHARE * active))
-    if active < MIN_ACTIVE_FOLDS or improved < need:
-        fails.append(f"better in {improved} of {active} blocks where it acts (need {need})")
-    if not (dbic < BIC_GATE):
-        fails.append(f"delta BIC {dbic:.1f} >= {BIC_GATE:.0f}")
+    fails = gates.failures(p_adj, gain, active, improved, dbic, what="blocks",
+                           gain_label="within-run held-out gain")
     labels = [str(ds.frame["run"].iloc[idx[0]]) for idx in slices]
     return Offsets(ds.primary, unit, labels, [m / w for m in means], p_raw, p_adj, gain, dbic,
                    active, improved, gap, not fails,

@@ -22,7 +22,7 @@ from ..channels import CHANNELS
 from ..errors import InputError, UsageError
 from ..threads import single_thread
 from .effects import Effect
-from .engine import ALPHA, Candidate, State, screen
+from .engine import Candidate, State, screen
 from .expr import (BoundTerm, Unit, bind, format_unit, infer_units, parse_term, parse_unit,
                    render_number)
 from .expr import unit_product as _mul
@@ -404,7 +404,7 @@ def _propose(adapter: ModelAdapter, ds: Dataset, state: State, exact_cv: bool, m
         # The screen's own score test gives these same p-values (a library term is linear in
         # its coefficient): a finalist that fails it here cannot pass there, so only the
         # others are fitted and cross-validated.
-        live = [i for i in order if adj[i] < ALPHA]
+        live = [i for i in order if adj[i] < adapter.gates.alpha]
         scr = screen(adapter, ds, current, [effects[i] for i in live], exact_cv=exact_cv,
                      n_tests=n_tests)
         for c in scr.candidates:
@@ -415,7 +415,7 @@ def _propose(adapter: ModelAdapter, ds: Dataset, state: State, exact_cv: bool, m
                   "equation": effects[i].description, "p_raw": pvals[i], "p_adj": adj[i],
                   "heldout_gain": float("nan"), "delta_bic": float("nan"), "accepted": False,
                   "passes_gates": False, "folds_active": 0, "folds_improved_active": 0,
-                  "reason": f"score test p_adj {adj[i]:.3g} >= {ALPHA}"}
+                  "reason": f"score test p_adj {adj[i]:.3g} >= {adapter.gates.alpha:g}"}
                  for i in order if i not in live]
         steps.append(rows)
         passing = [(i, c) for i, c in zip(live, scr.candidates) if c.passes]
@@ -438,7 +438,8 @@ def _propose(adapter: ModelAdapter, ds: Dataset, state: State, exact_cv: bool, m
                                   lt.channels, pname, p[key],
                                   ci[key], cu, cand))
     from .offsets import screen_offsets
-    offsets = screen_offsets(ds, current, n_tests=len(library) + 1, unit=unit)
+    offsets = screen_offsets(ds, current, n_tests=len(library) + 1, unit=unit,
+                             gates=adapter.gates)
     return Proposal(ds.primary, unit, len(library), terms, steps, before,
                     current.metrics[ds.primary].heldout_rmse, current, offsets=offsets)
 
