@@ -162,8 +162,9 @@ def main() -> None:
         if "--gates" in sys.argv:
             gates = tuple(float(v) for v in sys.argv[sys.argv.index("--gates") + 1].split(","))
         if mode == "--classify":
-            from terrainctl.diagnose import engine as e
-            shipped = (e.MIN_GAIN, e.FOLD_SHARE, e.BIC_GATE, e.ALPHA, e.BIG_GAIN, e.FOLD_SHARE_BIG)
+            from terrainctl.diagnose.adapters import SoilAdapter
+            g = SoilAdapter.gates
+            shipped = (g.min_gain, g.fold_share, g.bic, g.alpha, g.big_gain, g.fold_share_big)
             print(classify(rows, gates or shipped))
         else:
             print(summary(rows, gates))

@@ -308,6 +308,7 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
             "context": {k: (v.to_dict() if hasattr(v, "to_dict") else v)
                         for k, v in adapter.context.items()},
             "horizon": "static (each sample predicted from its own inputs)",
+            "gates": adapter.gates.as_dict(),
             "heldout": "leave-one-run-out" if ds.fold_kind == "leave-one-run-out"
             else "time blocks with gaps"}
     return DiagnoseResult(model, verdict, effect, cands, base_sum, list(with_), after_sum, rs, msg,
