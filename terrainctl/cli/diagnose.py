@@ -83,7 +83,9 @@ def _print_human(d: dict) -> None:
     if len(d["steps"]) > 1 and accepted:
         # Rows of rejected effects come from the last screening, after the accepted ones were added.
         title += f" (others as re-screened with {' + '.join(accepted)})"
-    out.append(f"{title} (accept: p_adj < 0.05, held-out gain > 2.5 % and better in most folds where it acts, dBIC < -10):")
+    g = d["data"]["gates"]
+    out.append(f"{title} (accept: p_adj < {g['alpha']:g}, held-out gain > {100 * g['min_gain']:g} % "
+               f"and better in most folds where it acts, dBIC < {g['bic']:g}):")
     boot = any("p_boot" in c for c in d["candidates"])
     out.append(f"  {'effect':<20} {'held-out gain':>13} {'RMSE':>8} {'p_adj':>9}"
                + (f" {'p_boot':>7}" if boot else "")

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import UsageError
 from .adapters import get_adapter
+from .gates import DEFAULT_GATES
 from .bootstrap import bootstrap_maxt
 from .effects import Effect, Registry, builtin_registry, load_effects_file
 from .engine import Candidate, Selection, State, forward_select
@@ -122,7 +123,7 @@ def _fmt_pct(x: float) -> str:
 
 def verdict_message(verdict: str, effect: str | None, cands: list[Candidate],
                     rs: ResidualStructure, with_: list[str], before: dict, after: dict | None,
-                    unit: str, primary: str) -> str:
+                    unit: str, primary: str, alpha: float = DEFAULT_GATES.alpha) -> str:
     parts = []
     if with_ and after is not None:
         b, a = before["heldout_rmse"], after["heldout_rmse"]
@@ -145,11 +146,11 @@ def verdict_message(verdict: str, effect: str | None, cands: list[Candidate],
                      "(--effects-file)")
     else:
         tested = [c for c in cands if c.test_kind != "not-testable"]
-        # a candidate whose raw score-test p is >= 0.05 has no folds (engine UNTESTED)
+        # a candidate whose raw score-test p is >= alpha has no folds (engine UNTESTED)
         best = max((c for c in tested if math.isfinite(c.heldout_gain)),
                    key=lambda c: c.heldout_gain, default=None)
         tail = (f" (best candidate {best.name}: held-out gain {100 * best.heldout_gain:+.1f} %)" if best
-                else " (every candidate's score test p >= 0.05)" if tested else "")
+                else f" (every candidate's score test p >= {alpha:g})" if tested else "")
         rest = "the rest of the registry" if with_ else "the registry"
         # The black box predicts nothing on held-out runs: say that, not "no structure", since
         # the binned views may still show small offsets the gates did not count.
@@ -274,7 +275,8 @@ def diagnose(logs: Sequence[Any], model: str, with_: Sequence[str] = (),
     base_sum = summary(sel.base, ds)
     after_sum = summary(sel.forced, ds) if sel.forced is not None else None
     unit = UNITS.get(ds.primary, "")
-    msg = verdict_message(verdict, effect, cands, rs, list(with_), base_sum, after_sum, unit, ds.primary)
+    msg = verdict_message(verdict, effect, cands, rs, list(with_), base_sum, after_sum, unit, ds.primary,
+                          alpha=adapter.gates.alpha)
     proposal = None
     if propose or rs.present:
         from .terms import propose_terms
