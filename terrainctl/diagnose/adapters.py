@@ -13,7 +13,6 @@ import pandas as pd
 
 from ..errors import NotEnoughDataError, UsageError
 from ..log import Log
-from .gates import Gates
 from .model import Dataset, ModelAdapter, Param, Problem, make_dataset
 
 TESTBED_COLUMNS = {
@@ -155,13 +154,6 @@ class SoilAdapter(ModelAdapter):
     columns_doc = {**TESTBED_COLUMNS,
                    "balance_slope": "d ln W / d ln theta1 of the load balance (from the estimator)"}
     nodes = 8   # Gauss-Legendre nodes per side: < 1 mN from the 24-node truth at 10x the speed
-    # Calibrated on 1105 independent-simulator campaigns (seeds 11-62) and checked on 474 fresh
-    # ones (seeds 71, 72), docs/diagnose.md "Gates per model": the null candidates that pass
-    # at 0.05 are mostly p 0.01-0.05 with few folds to spare, the planted effects that miss
-    # the fold vote mostly gain well in 5 of 8 folds. The pair keeps the false alarms where
-    # (0.05, 0.75) had them (28 against 26 of 900) and raises every recovery (rate-shear
-    # 86 -> 91 %, grouser 76 -> 80 %).
-    gates = Gates(alpha=0.01, fold_share=0.6)
 
     def __init__(self, soil: Any = None, wheel_radius: float | None = None,
                  wheel_width: float | None = None, known: Mapping[str, float] | None = None,

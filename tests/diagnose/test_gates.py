@@ -44,3 +44,27 @@ def test_the_gates_are_plain_data():
     d = Gates(alpha=0.01, fold_share=0.6).as_dict()
     assert json.loads(json.dumps(d)) == d
     assert Gates(**d) == Gates(alpha=0.01, fold_share=0.6)
+
+
+def test_an_adapters_own_gates_decide_and_are_recorded():
+    """The same planted curvature passes the default gates and fails a model whose gates ask
+    for a larger held-out gain than it has; the JSON records the gates each verdict used."""
+    from dataclasses import replace
+
+    from terrainctl.diagnose import diagnose
+
+    from .helpers import LineAdapter, synthetic_frame
+    from .test_engine import _registry
+
+    frame = synthetic_frame(0, quad=0.6)
+    ad = LineAdapter(frame)
+    res = diagnose([], "soil", adapter=ad, registry=_registry(), dataset=ad.dataset())
+    gain = next(c for c in res.candidates if c.name == "quadratic").heldout_gain
+    assert res.effect == "quadratic" and res.to_dict()["data"]["gates"] == DEFAULT_GATES.as_dict()
+    strict = LineAdapter(frame)
+    strict.gates = replace(DEFAULT_GATES, min_gain=gain + 0.01)   # an instance's own gates
+    res2 = diagnose([], "soil", adapter=strict, registry=_registry(), dataset=strict.dataset())
+    c2 = next(c for c in res2.candidates if c.name == "quadratic")
+    assert res2.verdict != "missing-effect" and not c2.passes
+    assert f"<= {100 * (gain + 0.01):.1f} %" in c2.reason
+    assert res2.to_dict()["data"]["gates"]["min_gain"] == gain + 0.01
