@@ -15,6 +15,7 @@ Run: nice -n 10 python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --replicat
 Summary: python benchmarks/diagnose_rates_models.py --summary OUT.jsonl
 Declared: nice -n 10 python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --declared-noise
 Re-scored: python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --summary --alpha 0.01
+  (also --fold-share 0.6; --no-band: the verdicts without the noise-ratio band, same file)
 Absorbed: python benchmarks/diagnose_rates_drawbar.py OUT.jsonl --absorbed 12
 """
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -30,6 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from diagnose_rates_models import _cases, summary
+
+from terrainctl.diagnose import engine
 
 
 def absorbed(n_cases: int, seed: int) -> str:
@@ -66,26 +70,31 @@ def candidate_rows(res) -> list[dict]:
     if not res.steps:
         return []
     keep = ("name", "p_raw", "heldout_gain", "folds_improved_active", "folds_active",
-            "delta_bic", "passes_gates", "reason", "test")
-    return [{k: c.to_dict()[k] for k in keep} for c in res.steps[0]]
+            "delta_bic", "passes_gates", "reason", "test", "folds_computed")
+    return [{**{k: c.to_dict()[k] for k in keep}, "nuisance": c.nuisance} for c in res.steps[0]]
 
 
-def rescore(rows: list[dict], alpha: float) -> list[dict]:
-    """Verdicts at score-test level ``alpha``: Holm over the recorded raw p of the testable
-    candidates; a candidate passes when its p_adj < alpha and every other gate passed. A
-    recorded unexplained-structure verdict stands (the black box is not re-run), and so does a
-    named effect that still passes; a candidate the term proposal dropped stays dropped."""
+def rescore(rows: list[dict], alpha: float, fold_share: float | None = None,
+            robust: bool = True) -> list[dict]:
+    """Verdicts at score-test level ``alpha`` and fold share ``fold_share`` (None: the
+    engine's), from the recorded figures: Holm over the recorded raw p of the testable
+    candidates; a candidate passes when every gate passes on its figures and, with ``robust``,
+    on its figures at each end of the noise-ratio band (``nuisance``, recorded for the
+    candidates that passed or failed only the fold vote; ``robust=False`` gives the verdicts
+    without the band). A recorded unexplained-structure verdict stands (the black box is not
+    re-run); a candidate the term proposal dropped stays dropped."""
     from terrainctl.diagnose.stats import holm
+    share = engine.FOLD_SHARE if fold_share is None else fold_share
     out = []
     for r in rows:
         if "candidates" not in r:
             raise SystemExit(f"replicate {r['replicate']}: no candidate figures recorded")
         cs = [c for c in r["candidates"] if c["test"] != "not-testable"]
         padj = holm([c["p_raw"] for c in cs])
-        ok = [c for c, p in zip(cs, padj) if p < alpha and _other_gates_pass(c)
+        ok = [c for c, p in zip(cs, padj) if _gates(c, p, alpha, share)
+              and (not robust or all(_gates(v, v["p_adj"], alpha, share) for v in c.get("nuisance", [])))
               and not c["reason"].startswith("accepted, then dropped")]
-        if r["verdict"] == "unexplained-structure" or (
-                r["verdict"] == "missing-effect" and r["named"] in {c["name"] for c in ok}):
+        if r["verdict"] == "unexplained-structure":
             out.append(r)
             continue
         best = max(ok, key=lambda c: c["heldout_gain"]) if ok else None
@@ -94,8 +103,15 @@ def rescore(rows: list[dict], alpha: float) -> list[dict]:
     return out
 
 
-def _other_gates_pass(c: dict) -> bool:
-    return c["passes_gates"] or all(g.startswith("score test") for g in c["reason"].split("; "))
+def _gates(c: dict, p_adj: float, alpha: float, share: float) -> bool:
+    """engine.screen's gates on one row of recorded figures."""
+    g, fa, fi = c["heldout_gain"], c["folds_active"], c["folds_improved_active"]
+    if not c.get("folds_computed", math.isfinite(g)) or not math.isfinite(g):
+        return False
+    sh = engine.FOLD_SHARE_BIG if g > engine.BIG_GAIN else share
+    need = max(engine.MIN_ACTIVE_FOLDS, math.ceil(sh * fa))
+    return (p_adj < alpha and g > engine.MIN_GAIN and c["delta_bic"] < engine.BIC_GATE
+            and fa >= engine.MIN_ACTIVE_FOLDS and fi >= need)
 
 
 def main() -> None:
@@ -111,13 +127,19 @@ def main() -> None:
     ap.add_argument("--summary", action="store_true", help="only summarise OUT.jsonl")
     ap.add_argument("--alpha", type=float, default=None,
                     help="re-score the recorded candidates at this score-test level")
+    ap.add_argument("--fold-share", type=float, default=None,
+                    help="re-score the recorded candidates at this fold share")
+    ap.add_argument("--no-band", action="store_true",
+                    help="re-score without the noise-ratio band (the verdicts before it)")
     a = ap.parse_args()
     if a.absorbed:
         print(absorbed(a.absorbed, a.seed))
         return
     if a.summary:
         rows = [json.loads(x) for x in a.out.read_text().splitlines() if x]
-        print(summary(rescore(rows, a.alpha) if a.alpha is not None else rows))
+        again = a.alpha is not None or a.fold_share is not None or a.no_band
+        print(summary(rescore(rows, engine.ALPHA if a.alpha is None else a.alpha, a.fold_share,
+                              not a.no_band) if again else rows))
         return
     run(a.out, "drawbar", a.replicates, a.seed, a.effects_every, a.declared_noise)
     print(summary([json.loads(x) for x in a.out.read_text().splitlines() if x]))

@@ -288,14 +288,28 @@ class DrawbarAdapter(ModelAdapter):
                 notes.append(f"noise_sd declared for {', '.join(declared)} only: not used (the "
                              "fit needs all of drawbar_pull, wheel_torque, sinkage, normal_load)")
                 declared = {}
-            context.update(noise_sd=sd, k_ref=drawbar_eiv.reference_constants(frame, wheel.radius))
+            codes = pd.factorize(frame["run"])[0]
+            context.update(noise_sd=sd, k_ref=drawbar_eiv.reference_constants(frame, wheel.radius),
+                           ratio_delta=drawbar_eiv.ratio_uncertainty(frame, codes, bool(declared)))
             how = "declared by the logs (sensors.noise_sd)" if declared else "from second differences"
             notes.append(f"drawbar form fitted by orthogonal distance (inputs noisy): noise sd {how} "
                          f"DP {sd['DP']:.3g} N, T {sd['T']:.3g} N*m, "
-                         f"z {1e3 * sd['z']:.3g} mm, W {sd['W']:.3g} N")
+                         f"z {1e3 * sd['z']:.3g} mm, W {sd['W']:.3g} N; an effect must also pass "
+                         f"with the torque noise sd x{np.exp(-context['ratio_delta']):.3g} and "
+                         f"x{np.exp(context['ratio_delta']):.3g} (its uncertainty)")
         problem = Problem(params=self.params, context=context, outputs=self.outputs,
                           primary=self.primary)
         return make_dataset(frame, self.outputs, self.primary, notes=notes, problem=problem)
+
+    def nuisance_contexts(self) -> list[tuple[str, dict[str, Any]]]:
+        """The fit's context with the torque noise sd at either end of its uncertainty
+        (engine: an effect must pass at both; diagnose/nuisance.py says why)."""
+        ctx = self.context
+        if "noise_sd" not in ctx:
+            return []
+        sd, d = ctx["noise_sd"], float(ctx["ratio_delta"])
+        return [(f"the torque noise sd x{f:.3g}", {**ctx, "noise_sd": {**sd, "T": f * sd["T"]}})
+                for f in (float(np.exp(-d)), float(np.exp(d)))]
 
     def predict(self, theta: dict[str, float], data: pd.DataFrame) -> dict[str, np.ndarray]:
         from . import drawbar_eiv

@@ -123,3 +123,28 @@ def reference_constants(frame: pd.DataFrame, radius: float) -> dict[str, float]:
                          -W * frame["theta1"].to_numpy(float) / 2.0, W])
     k, *_ = np.linalg.lstsq(X, frame["DP"].to_numpy(float), rcond=None)
     return {"K1": float(k[0]), "K2": float(k[1]), "K3": float(k[2])}
+
+
+# The second-difference estimate of s_T/s_DP against the noise the independent wheel realised
+# (docs/diagnose.md, drawbar bullet): mean bias +5 % (white) to +11 % (AR(1), rho > 0.8), one
+# figure for the whole log, which no within-log spread can show.
+RATIO_BIAS_BAND = 0.11
+
+
+def ratio_uncertainty(frame: pd.DataFrame, codes: np.ndarray, declared: bool) -> float:
+    """Relative error of the torque-to-drawbar noise ratio the fit assumes, from the log.
+
+    Returned as the half width of a log-ratio band: twice the sampling error (the between-run
+    spread of the per-run second-difference ratios over sqrt(runs), a 95 % half width) and the
+    estimator's bias band (RATIO_BIAS_BAND), in quadrature. A declared ratio is the
+    population's: the realised one departs from it by the same sampling error, and carries no
+    estimator bias."""
+    ratios = []
+    for c in np.unique(codes):
+        m = codes == c
+        if m.sum() > 10:
+            sd = noise_sds(frame[m], np.zeros(int(m.sum()), int))
+            if sd["T"] > 0 and sd["DP"] > 0:
+                ratios.append(np.log(sd["T"] / sd["DP"]))
+    se = float(np.std(ratios, ddof=1) / np.sqrt(len(ratios))) if len(ratios) > 1 else 0.0
+    return float(np.hypot(2.0 * se, 0.0 if declared else RATIO_BIAS_BAND))

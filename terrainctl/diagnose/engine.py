@@ -273,6 +273,7 @@ class Candidate:
     p_boot: float | None = None
     t_stat: float = float("nan")
     folds_computed: bool = True     # False: raw p >= ALPHA, neither fitted nor cross-validated
+    nuisance: list[dict] = field(default_factory=list)   # gate figures per nuisance variant
 
     def to_dict(self) -> dict:
         d = {"name": self.name, "heldout_gain": self.heldout_gain, "p_adj": self.p_adj,
@@ -490,6 +491,9 @@ def _forward_select(adapter: ModelAdapter, ds: Dataset, registry_effects: Sequen
                      label="screening" if not steps else "re-screening")
         steps.append(scr)
         passing = [c for c in scr.candidates if c.passes]
+        if getattr(adapter, "nuisance_contexts", None) is not None:
+            from .nuisance import robust_passing  # inputs the adapter can only estimate
+            passing = robust_passing(adapter, ds, current, scr, remaining, exact_cv)
         if not passing:
             break
         best = max(passing, key=lambda c: c.heldout_gain)
