@@ -58,15 +58,17 @@ def test_band_scales_only_the_torque_noise_and_a_declaration_drops_the_bias_band
     assert d == pytest.approx(np.hypot(dec, eiv.RATIO_BIAS_BAND), rel=1e-9)
 
 
-def test_ratio_tilt_null_alarm_goes_at_the_band_end(monkeypatch):
-    # Replicate 50 of the benchmark family (rho 0.9): slip-sinkage passes every gate at the
-    # estimated ratio (+23 %, 7 of 8 folds) and its merit falls as the assumed torque noise
-    # rises (p_adj 0.1 at x1.1): a stand-in for the ratio's tilt, not an effect.
-    _, log = _log(50)
+@pytest.mark.parametrize("k, end", [(50, "x1.17"), (113, "x1.19"), (115, "x0.86"), (158, "x1.15")])
+def test_ratio_tilt_null_alarm_goes_at_the_band_end(monkeypatch, k, end):
+    # Nulls of the benchmark family (seed 0; rho 0.7-0.9) on which slip-sinkage passes every
+    # gate at the estimated ratio (+9 to +31 %, 6-7 of 8 folds) and whose score test falls to
+    # p_adj 0.35-1 at one end of the band: a stand-in for the ratio's tilt, not an effect
+    # (benchmarks/diagnose_rates_drawbar.py, docs/diagnose.md)
+    _, log = _log(k)
     res = diagnose([log], "drawbar", max_steps=1)
     assert res.verdict == "no-missing-effect", res.message
     ss = next(c for c in res.candidates if c.name == "slip-sinkage")
-    assert "not at the torque noise sd x" in ss.reason and len(ss.nuisance) == 2
+    assert f"not at the torque noise sd {end}" in ss.reason and len(ss.nuisance) == 2
     monkeypatch.setattr(DrawbarAdapter, "nuisance_contexts", lambda self: [])
     plain = diagnose([log], "drawbar", max_steps=1)
     assert plain.verdict == "missing-effect" and plain.effect == "slip-sinkage", plain.message
