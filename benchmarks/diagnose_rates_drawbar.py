@@ -122,6 +122,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--declared-noise", action="store_true",
                     help="the logs declare the cases' nominal noise sds (sensors.noise_sd)")
+    ap.add_argument("--bias-band", type=float, default=None,
+                    help="drawbar_eiv.RATIO_BIAS_BAND for this run (a measurement of the band's width)")
     ap.add_argument("--absorbed", type=int, metavar="N",
                     help="only print how much of each planted effect K1..K3 absorb, N cases")
     ap.add_argument("--summary", action="store_true", help="only summarise OUT.jsonl")
@@ -141,6 +143,9 @@ def main() -> None:
         print(summary(rescore(rows, engine.ALPHA if a.alpha is None else a.alpha, a.fold_share,
                               not a.no_band) if again else rows))
         return
+    if a.bias_band is not None:
+        from terrainctl.diagnose import drawbar_eiv
+        drawbar_eiv.RATIO_BIAS_BAND = a.bias_band
     run(a.out, "drawbar", a.replicates, a.seed, a.effects_every, a.declared_noise)
     print(summary([json.loads(x) for x in a.out.read_text().splitlines() if x]))
 
