@@ -26,6 +26,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -33,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from diagnose_rates_models import _cases, summary
 
-from terrainctl.diagnose import engine
+from terrainctl.diagnose.gates import Gates
 
 
 def absorbed(n_cases: int, seed: int) -> str:
@@ -74,25 +75,27 @@ def candidate_rows(res) -> list[dict]:
     return [{**{k: c.to_dict()[k] for k in keep}, "nuisance": c.nuisance} for c in res.steps[0]]
 
 
-def rescore(rows: list[dict], alpha: float, fold_share: float | None = None,
+def rescore(rows: list[dict], alpha: float | None = None, fold_share: float | None = None,
             robust: bool = True) -> list[dict]:
-    """Verdicts at score-test level ``alpha`` and fold share ``fold_share`` (None: the
-    engine's), from the recorded figures: Holm over the recorded raw p of the testable
-    candidates; a candidate passes when every gate passes on its figures and, with ``robust``,
-    on its figures at each end of the noise-ratio band (``nuisance``, recorded for the
-    candidates that passed or failed only the fold vote; ``robust=False`` gives the verdicts
-    without the band). A recorded unexplained-structure verdict stands (the black box is not
-    re-run); a candidate the term proposal dropped stays dropped."""
+    """Verdicts at score-test level ``alpha`` and fold share ``fold_share`` (None: the drawbar
+    model's own, ``DrawbarAdapter.gates``), from the recorded figures: Holm over the recorded
+    raw p of the testable candidates; a candidate passes when every gate passes on its figures
+    and, with ``robust``, on its figures at each end of the noise-ratio band (``nuisance``,
+    recorded for the candidates that passed or failed only the fold vote; ``robust=False``
+    gives the verdicts without the band). A recorded unexplained-structure verdict stands (the
+    black box is not re-run); a candidate the term proposal dropped stays dropped."""
+    from terrainctl.diagnose.adapters import DrawbarAdapter
     from terrainctl.diagnose.stats import holm
-    share = engine.FOLD_SHARE if fold_share is None else fold_share
+    over = {k: v for k, v in (("alpha", alpha), ("fold_share", fold_share)) if v is not None}
+    gates = replace(DrawbarAdapter.gates, **over)
     out = []
     for r in rows:
         if "candidates" not in r:
             raise SystemExit(f"replicate {r['replicate']}: no candidate figures recorded")
         cs = [c for c in r["candidates"] if c["test"] != "not-testable"]
         padj = holm([c["p_raw"] for c in cs])
-        ok = [c for c, p in zip(cs, padj) if _gates(c, p, alpha, share)
-              and (not robust or all(_gates(v, v["p_adj"], alpha, share) for v in c.get("nuisance", [])))
+        ok = [c for c, p in zip(cs, padj) if _gates(c, p, gates)
+              and (not robust or all(_gates(v, v["p_adj"], gates) for v in c.get("nuisance", [])))
               and not c["reason"].startswith("accepted, then dropped")]
         if r["verdict"] == "unexplained-structure":
             out.append(r)
@@ -103,15 +106,12 @@ def rescore(rows: list[dict], alpha: float, fold_share: float | None = None,
     return out
 
 
-def _gates(c: dict, p_adj: float, alpha: float, share: float) -> bool:
+def _gates(c: dict, p_adj: float, gates: Gates) -> bool:
     """engine.screen's gates on one row of recorded figures."""
     g, fa, fi = c["heldout_gain"], c["folds_active"], c["folds_improved_active"]
     if not c.get("folds_computed", math.isfinite(g)) or not math.isfinite(g):
         return False
-    sh = engine.FOLD_SHARE_BIG if g > engine.BIG_GAIN else share
-    need = max(engine.MIN_ACTIVE_FOLDS, math.ceil(sh * fa))
-    return (p_adj < alpha and g > engine.MIN_GAIN and c["delta_bic"] < engine.BIC_GATE
-            and fa >= engine.MIN_ACTIVE_FOLDS and fi >= need)
+    return not gates.failures(p_adj, g, fa, fi, c["delta_bic"])
 
 
 def main() -> None:
@@ -140,8 +140,7 @@ def main() -> None:
     if a.summary:
         rows = [json.loads(x) for x in a.out.read_text().splitlines() if x]
         again = a.alpha is not None or a.fold_share is not None or a.no_band
-        print(summary(rescore(rows, engine.ALPHA if a.alpha is None else a.alpha, a.fold_share,
-                              not a.no_band) if again else rows))
+        print(summary(rescore(rows, a.alpha, a.fold_share, not a.no_band) if again else rows))
         return
     if a.bias_band is not None:
         from terrainctl.diagnose import drawbar_eiv

@@ -13,6 +13,7 @@ import pandas as pd
 
 from ..errors import NotEnoughDataError, UsageError
 from ..log import Log
+from .gates import Gates
 from .model import Dataset, ModelAdapter, Param, Problem, make_dataset
 
 TESTBED_COLUMNS = {
@@ -251,6 +252,12 @@ class DrawbarAdapter(ModelAdapter):
 
     name = "drawbar"
     description = "calibrated drawbar form DP/W = K1 T/(rW) - K2 theta1/2 + K3"
+    # Score-test level 0.01 together with the noise-ratio band (nuisance_contexts): each alone
+    # leaves 17/200 and 14/200 false alarms on the independent drawbar family (seed 0), both
+    # 7/200, and on fresh draws (seed 1) 3/100 against 4/100 with the band at 0.05, at the cost
+    # of 1-3 of 50 grouser and temperature-torque recoveries (docs/diagnose.md, the drawbar
+    # bullet).
+    gates = Gates(alpha=0.01)
     outputs = ("DP",)
     primary = "DP"
     not_features = ("DP", "T", "W", "z_smooth", "theta1_smooth", "motor_current", "normal_load",
