@@ -24,10 +24,21 @@ campaign with a second wheel (4 loads on each), with all three outputs and with 
 One JSON line per (case, design, effect) to --out.
 Run: nice -n 10 python benchmarks/diagnose_power.py --designs [--cases 12] [--out FILE]
      [--only issue,speeds,two-wheels] [--first K: start at case K]
+
+``--nuisance``: can the grouser be told from an error in the measured slip? On the ``speeds``
+campaign, the planted grouser's non-absorbable share and lambda_eff when the base (c, phi, k,
+n, K, c1, c2) is joined by a slip nuisance: ``s`` a slip scale (1 - i -> (1 - i) s, the
+grouser's kinematic part exactly), ``rc`` a regression-calibration shrink of each run's slip
+towards its mean with the speed sensors' error share (1 - i)^2 / V^2. And the footprint of one
+draw of the simulator's own speed-sensor noise (data at the true slip, model at the slip from
+the noisy V and w): its score along the grouser's non-absorbable column (t_null, in sd units
+with the AR(1) factor) and the height it alone would fit (h_null).
+Run: nice -n 10 python benchmarks/diagnose_power.py --nuisance [--cases 10] [--out FILE]
 """
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -194,10 +205,83 @@ def design_summary(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def _slip_stacked(parts, theta: dict, slipmap, effect: str = "bulldozing", size: float = 0.0):
+    """_stacked with each run's slip replaced by slipmap(slip, run) (the model at another slip)."""
+    moved = [(case, [{**r, "slip": slipmap(r["slip"], r)} for r in runs]) for case, runs in parts]
+    return _stacked(moved, theta, effect, size)
+
+
+def _perp(J: np.ndarray, g: np.ndarray) -> np.ndarray:
+    Jn = J / np.linalg.norm(J, axis=0)
+    coef, *_ = np.linalg.lstsq(Jn, g, rcond=None)
+    return g - Jn @ coef
+
+
+def nuisance_power(case, seed: int) -> dict:
+    """The grouser against base, base + slip scale s, base + regression-calibration shrink."""
+    from tests.diagnose.independent_wheel import NOISE_SD, _ar1, _outputs, _size_effect
+    parts = _campaign(case, "speeds", seed)
+    c0, runs = parts[0]
+    theta0 = {p: getattr(c0, p) for p in BASE}
+    steps = {"c": 0.01 * c0.c, "phi": 0.005, "k": 0.01 * c0.k, "n": 0.005, "K": 0.01 * c0.K,
+             "c1": 0.005, "c2": 0.005}
+    flat = lambda y: np.concatenate([y[o] for o in ("z", "T", "DP")])
+    y0 = flat(_stacked(parts, theta0, "bulldozing", 0.0))
+    J = np.column_stack([(flat(_stacked(parts, {**theta0, p: theta0[p] + steps[p]}, "bulldozing", 0.0))
+                          - y0) / steps[p] for p in BASE])
+    h = 1e-3
+    s_col = (flat(_slip_stacked(parts, theta0, lambda i, r: 1.0 - (1.0 - i) * (1.0 + h))) - y0) / h
+    # error share of the run's slip variance ~ (1 - i)^2 (sd_V^2 / V^2 + sd_w^2 / w^2), both ~ 1/V^2
+    rc_col = (flat(_slip_stacked(parts, theta0, lambda i, r: i - h * 1e-4 * (1.0 - i.mean()) ** 2
+                                 / r["V"].mean() ** 2 * (i - i.mean()))) - y0) / h
+    plain = _outputs(c0, [{k: v for k, v in r.items() if k != "contact"} for r in runs], "grouser", 0.0)
+    size = _size_effect(c0, runs, "grouser", 0.10, plain)
+    g = flat(_stacked(parts, theta0, "grouser", size)) - y0
+    rng = np.random.default_rng([seed, 7])
+
+    def noisy(i, r):
+        V = r["V"] + _ar1(rng, i.size, NOISE_SD["carriage_speed"] * c0.noise, c0.rho)
+        w = r["omega"] + _ar1(rng, i.size, NOISE_SD["wheel_omega"] * c0.noise, c0.rho)
+        return 1.0 - V / (c0.radius * w)
+
+    foot = y0 - flat(_slip_stacked(parts, theta0, noisy))
+    fac = (1.0 - c0.rho) / (1.0 + c0.rho)
+    row = {"rho": c0.rho, "noise": c0.noise, "height_mm": 1e3 * size}
+    for name, JJ in (("base", J), ("base+s", np.column_stack([J, s_col])),
+                     ("base+rc", np.column_stack([J, rc_col]))):
+        gp, fp = _perp(JJ, g), _perp(JJ, foot)
+        lam = float(gp @ gp) * fac
+        row[name] = {"absorbed": 1.0 - float(gp @ gp) / float(g @ g), "lambda_eff": lam,
+                     "power": power_chi2_1(lam, 0.05 / 6),
+                     "t_null": float(gp @ fp) / math.sqrt(float(gp @ gp)) * math.sqrt(fac),
+                     "h_null_mm": 1e3 * size * float(gp @ fp) / float(gp @ gp)}
+    return row
+
+
+def nuisance_main(n_cases: int, seed: int, out: Path) -> None:
+    import json
+
+    from tests.diagnose.independent_wheel import draw_case
+    with out.open("a") as fh:
+        for k in range(n_cases):
+            rng = np.random.default_rng([seed, k])
+            case = draw_case(rng)
+            row = {"case": k, **nuisance_power(case, int(rng.integers(2**31)))}
+            fh.write(json.dumps(row) + "\n")
+            print(f"{k:2d} rho {row['rho']:.2f} grouser {row['height_mm']:.1f} mm | " + " | ".join(
+                f"{m}: absorbed {100 * row[m]['absorbed']:.1f} % lambda_eff {row[m]['lambda_eff']:.1f} "
+                f"power {row[m]['power']:.2f} t_null {row[m]['t_null']:+.2f} h_null {row[m]['h_null_mm']:+.2f} mm"
+                for m in ("base", "base+s", "base+rc")), flush=True)
+
+
 def main() -> None:
     from tests.diagnose.independent_wheel import draw_case
-    arg = lambda name, d: int(sys.argv[sys.argv.index(name) + 1]) if name in sys.argv else d  # noqa: E731
+    arg = lambda name, d: int(sys.argv[sys.argv.index(name) + 1]) if name in sys.argv else d
     n_cases, seed = arg("--cases", 16), arg("--seed", 100)
+    if "--nuisance" in sys.argv:
+        out = Path(sys.argv[sys.argv.index("--out") + 1]) if "--out" in sys.argv else Path("power_nuisance.jsonl")
+        nuisance_main(arg("--cases", 10), seed, out)
+        return
     if "--designs" in sys.argv:
         out = Path(sys.argv[sys.argv.index("--out") + 1]) if "--out" in sys.argv else Path("power_designs.jsonl")
         from tests.diagnose.independent_wheel import DESIGNS
