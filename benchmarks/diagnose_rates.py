@@ -17,6 +17,11 @@ score-test p was >= 0.05 was neither fitted nor cross-validated (engine.py UNTES
 held-out gain or delta BIC, ``folds_computed`` false, raw p kept as ``p_raw``); it fails at
 any ALPHA <= its p_adj (p_adj >= p_raw), and a replicate where it would reach gate 1 at a
 larger ALPHA is counted as not re-scorable, not decided.
+``--effect-gates NAME=GAIN,SHARE,BIC,ALPHA[,BIG_GAIN,SHARE_BIG]`` (repeatable, with --summary
+or --classify): that effect's candidates are gated with these values, the others with --gates
+(or the shipped ones); the per-effect gates an adapter may carry, re-scored.
+``--by-rho`` (with --summary): the false alarms and each effect's recovery also by the colour
+of the sensor noise (white, AR(1) rho < 0.8, rho >= 0.8).
 ``--classify FILE [FILE...] [--gates ...]``: every false alarm and every missed or misnamed
 plant, with the gates the deciding candidates fail and the case's draws (rho, noise, wheel,
 slip programme, n, k), to see which gate or which draws decide before changing anything.
@@ -52,18 +57,21 @@ def gate_fails(c: dict, gain: float, share: float, bic: float, alpha: float = 0.
 
 
 def redecide(row: dict, gain: float, share: float, bic: float, alpha: float = 0.05,
-             big_gain: float = math.inf, share_big: float = 0.5) -> tuple[str, str | None]:
+             big_gain: float = math.inf, share_big: float = 0.5,
+             own: dict[str, tuple[float, ...]] | None = None) -> tuple[str, str | None]:
     """The first-step verdict under other gate values, from the recorded candidate figures
     (engine.screen's gates, fold share ``share_big`` above a gain of ``big_gain``, the largest
     held-out gain of those passing; an unexplained-structure verdict of the black box is kept
-    as recorded, and the black box is not re-run on the model a changed choice leaves)."""
+    as recorded, and the black box is not re-run on the model a changed choice leaves).
+    ``own``: gate values of named effects, used for their candidates instead."""
     if row["verdict"] == "unexplained-structure":
         return row["verdict"], row["effect"]
     passing = []
     for c in row.get("candidates", []):
         if c["test"] == "not-testable":
             continue
-        fails = gate_fails(c, gain, share, bic, alpha, big_gain, share_big)
+        mine = (own or {}).get(c["name"])
+        fails = gate_fails(c, *mine) if mine else gate_fails(c, gain, share, bic, alpha, big_gain, share_big)
         if fails == ["not computed"]:   # gate 1 passed at this alpha, but no folds recorded
             return "not-rescorable", c["name"]
         if not fails:
@@ -73,7 +81,8 @@ def redecide(row: dict, gain: float, share: float, bic: float, alpha: float = 0.
     return "missing-effect", max(passing, key=lambda c: c["gain"])["name"]
 
 
-def classify(rows: list[dict], gates: tuple[float, ...]) -> str:
+def classify(rows: list[dict], gates: tuple[float, ...],
+             own: dict[str, tuple[float, ...]] | None = None) -> str:
     """One block per false alarm and per missed or misnamed plant: the case's draws, the
     verdict under ``gates``, and the figures of the candidates that decide it (the planted
     effect's own row for a miss; every candidate with p_adj < 0.2 or a gain above 1 % for an
@@ -82,7 +91,7 @@ def classify(rows: list[dict], gates: tuple[float, ...]) -> str:
     for r in rows:
         if "candidates" not in r:
             continue
-        verdict, effect = redecide(r, *gates)
+        verdict, effect = redecide(r, *gates, own=own)
         planted = r["planted"] if r["effect_size"] > 0 else None
         if (planted is None and verdict == "no-missing-effect") or (planted and effect == planted):
             continue
@@ -101,17 +110,21 @@ def classify(rows: list[dict], gates: tuple[float, ...]) -> str:
                 continue
             if c["name"] == planted or (planted is None and (c["p_adj"] < 0.2 or c["gain"] > 0.01)) \
                     or c["name"] == effect:
-                fails = gate_fails(c, *gates)
+                fails = gate_fails(c, *((own or {}).get(c["name"]) or gates))
                 out.append(f"    {c['name']}: p_adj {c['p_adj']:.2g}, gain {100 * c['gain']:.1f} %, "
                            f"better in {c['folds_improved_active']}/{c['folds_active']} active folds, "
                            f"dBIC {c['dbic']:.0f}; fails {', '.join(fails) or 'none'}")
     return "\n".join(out) if out else "no false alarm and no missed plant"
 
 
-def summary(rows: list[dict], gates: tuple[float, ...] | None = None) -> str:
+def summary(rows: list[dict], gates: tuple[float, ...] | None = None,
+            own: dict[str, tuple[float, ...]] | None = None, by_rho: bool = False) -> str:
     lost = 0
+    if own and gates is None:
+        from terrainctl.diagnose import engine as e
+        gates = (e.MIN_GAIN, e.FOLD_SHARE, e.BIC_GATE, e.ALPHA, e.BIG_GAIN, e.FOLD_SHARE_BIG)
     if gates is not None:
-        rows = [dict(r, **dict(zip(("verdict", "effect"), redecide(r, *gates))))
+        rows = [dict(r, **dict(zip(("verdict", "effect"), redecide(r, *gates, own=own))))
                 for r in rows if "candidates" in r]
         lost = sum(r["verdict"] == "not-rescorable" for r in rows)
         rows = [r for r in rows if r["verdict"] != "not-rescorable"]
@@ -145,10 +158,40 @@ def summary(rows: list[dict], gates: tuple[float, ...] | None = None) -> str:
         out.append(f"{name} (10 %): recovered {pct(rec, len(eff))} (target >= 90 %); named right "
                    f"{pct(right, rec)} (target >= 95 %); verdicts: "
                    + ", ".join(f"{k} {v}" for k, v in sorted(names.items())))
+    if by_rho:
+        out.append(colour_breakdown(rows))
     secs = [r["seconds"] for r in rows]
     if secs:
         out.append(f"{len(rows)} replicates, median {np.median(secs):.1f} s CPU each")
     return "\n".join(out)
+
+
+RHO_BANDS = (("white", lambda r: r == 0.0), ("rho < 0.8", lambda r: 0.0 < r < 0.8),
+             ("rho >= 0.8", lambda r: r >= 0.8))
+
+
+def colour_breakdown(rows: list[dict]) -> str:
+    """False alarms and recoveries per band of the sensor noise's AR(1) coefficient."""
+    out = []
+    for label, inside in RHO_BANDS:
+        sel = [r for r in rows if inside(r["rho"])]
+        nulls = [r for r in sel if r["effect_size"] == 0]
+        parts = [f"false alarms {sum(r['verdict'] != 'no-missing-effect' for r in nulls)}/{len(nulls)}"]
+        for name in sorted({r["planted"] for r in sel if r["effect_size"] > 0}):
+            eff = [r for r in sel if r["effect_size"] > 0 and r["planted"] == name]
+            parts.append(f"{name} {sum(r['verdict'] == 'missing-effect' for r in eff)}/{len(eff)}")
+        out.append(f"  {label}: " + ", ".join(parts))
+    return "by noise colour (recovered of planted):\n" + "\n".join(out)
+
+
+def effect_gates(argv: list[str]) -> dict[str, tuple[float, ...]]:
+    """{effect: gate values} from each ``--effect-gates NAME=GAIN,SHARE,BIC,ALPHA[,...]``."""
+    own = {}
+    for k, a in enumerate(argv[:-1]):
+        if a == "--effect-gates":
+            name, values = argv[k + 1].split("=", 1)
+            own[name] = tuple(float(v) for v in values.split(","))
+    return own
 
 
 def main() -> None:
@@ -156,7 +199,8 @@ def main() -> None:
     if mode is not None:
         rest = sys.argv[sys.argv.index(mode) + 1:]
         files = [a for k, a in enumerate(rest) if not a.startswith("--")
-                 and not (k > 0 and rest[k - 1] == "--gates")]
+                 and not (k > 0 and rest[k - 1] in ("--gates", "--effect-gates"))]
+        own = effect_gates(sys.argv)
         rows = [json.loads(x) for f in files for x in Path(f).read_text().splitlines() if x]
         gates = None
         if "--gates" in sys.argv:
@@ -164,9 +208,9 @@ def main() -> None:
         if mode == "--classify":
             from terrainctl.diagnose import engine as e
             shipped = (e.MIN_GAIN, e.FOLD_SHARE, e.BIC_GATE, e.ALPHA, e.BIG_GAIN, e.FOLD_SHARE_BIG)
-            print(classify(rows, gates or shipped))
+            print(classify(rows, gates or shipped, own))
         else:
-            print(summary(rows, gates))
+            print(summary(rows, gates, own, "--by-rho" in sys.argv))
         return
     from terrainctl.diagnose import diagnose
     from tests.diagnose.independent_wheel import (
