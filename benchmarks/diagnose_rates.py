@@ -8,7 +8,8 @@ python benchmarks/diagnose_rates.py --summary FILE [FILE...]).
 
 Run: nice -n 10 python benchmarks/diagnose_rates.py OUT.jsonl --nulls 60 --effects 10 [--seed 0]
      (--effects: replicates per effect; --only NAME,NAME: plant only those effects;
-     --design NAME: the testbed campaign of independent_wheel.DESIGNS, default "issue")
+     --design NAME: the testbed campaign of independent_wheel.DESIGNS, default "issue";
+     --duration S: seconds per run, default 10)
 Each line also keeps every candidate's gate figures (p_adj, held-out gain, active folds,
 delta BIC), so a change of the gates can be re-scored on the same replicates
 (``--summary FILE --gates GAIN,SHARE,BIC[,ALPHA[,BIG_GAIN,SHARE_BIG]]``: the first-step
@@ -225,6 +226,7 @@ def main() -> None:
     n_null, n_eff, seed = arg("--nulls", 60), arg("--effects", 10), arg("--seed", 0)
     only = sys.argv[sys.argv.index("--only") + 1].split(",") if "--only" in sys.argv else EFFECTS
     design = sys.argv[sys.argv.index("--design") + 1] if "--design" in sys.argv else "issue"
+    duration = float(sys.argv[sys.argv.index("--duration") + 1]) if "--duration" in sys.argv else DURATION_S
     plan = [(0.0, "none")] * n_null + [(0.10, e) for e in only for _ in range(n_eff)]
     order = np.random.default_rng(seed).permutation(len(plan))   # interleave nulls and effects
     with out.open("a") as fh:
@@ -233,7 +235,7 @@ def main() -> None:
             case = with_design(draw_case(rng), design)
             size, planted = plan[k]
             log, truth = simulate_case(case, seed=int(rng.integers(2**31)), effect_size=size,
-                                       duration=DURATION_S, effect=planted if size > 0 else "bulldozing")
+                                       duration=duration, effect=planted if size > 0 else "bulldozing")
             t0 = time.process_time()
             res = diagnose([log], "soil", max_steps=1)
             row = {"seed": seed, "replicate": int(k), "effect_size": size, "planted": planted,
@@ -243,7 +245,7 @@ def main() -> None:
                    "c1": case.c1, "c2": case.c2, "radius": case.radius, "width": case.width,
                    "rho": case.rho, "noise": case.noise, "loads": [case.loads[0], case.loads[-1]],
                    "fit_c": res.baseline["params"].get("c"), "fit_phi": res.baseline["params"].get("phi"),
-                   "message": res.message, "design": design,
+                   "message": res.message, "design": design, "duration": duration,
                    "candidates": [{"name": c.name, "p_adj": c.p_adj, "gain": c.heldout_gain,
                                    "p_raw": c.p_raw, "folds_computed": c.folds_computed,
                                    "folds_active": c.folds_active, "test": c.test_kind,
