@@ -255,8 +255,8 @@ class DrawbarAdapter(ModelAdapter):
     # Score-test level 0.01 together with the noise-ratio band (nuisance_contexts): each alone
     # leaves 17/200 and 14/200 false alarms on the independent drawbar family (seed 0), both
     # 7/200, and on fresh draws (seed 1) 3/100 against 4/100 with the band at 0.05, at the cost
-    # of 1-3 of 50 grouser and temperature-torque recoveries (docs/diagnose.md, the drawbar
-    # bullet).
+    # of 1-3 of 50 grouser and temperature-torque recoveries; with this level in the code, seed 2
+    # gave 2/160 (docs/diagnose.md, the drawbar bullet).
     gates = Gates(alpha=0.01)
     outputs = ("DP",)
     primary = "DP"

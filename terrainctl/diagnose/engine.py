@@ -282,6 +282,8 @@ class Candidate:
              "reason": self.reason, "folds_computed": self.folds_computed}
         if self.p_boot is not None:
             d["p_boot"] = self.p_boot
+        if self.nuisance:
+            d["nuisance"] = self.nuisance
         return d
 
 

@@ -81,3 +81,10 @@ def test_planted_effect_passes_at_both_ends(k, effect):
     assert res.verdict == "missing-effect" and res.effect == effect, res.message
     c = res.candidates[0]
     assert len(c.nuisance) == 2 and all(v["passes_gates"] for v in c.nuisance)
+    # the JSON `diagnose --json` prints carries the same figures
+    import json
+
+    from terrainctl.commands.base import json_text
+    row = json.loads(json_text(res))["candidates"][0]
+    assert [v["variant"] for v in row["nuisance"]] == [v["variant"] for v in c.nuisance]
+    assert row["nuisance"][0]["p_adj"] == pytest.approx(c.nuisance[0]["p_adj"])
