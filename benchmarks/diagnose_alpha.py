@@ -2,7 +2,7 @@
 `--model drawbar` on the independent simulators with the score-test gate at several levels,
 from one run that records every candidate's gate figures (benchmarks/diagnose_rates_drawbar.py
 ``rescore``: Holm over the recorded raw p, every other gate as it passed; the black box is not
-re-run). engine.ALPHA is not changed: the verdicts at other levels are re-scored.
+re-run). The models' gates are not changed: the verdicts at other levels are re-scored.
 
 Run: nice -n 10 python benchmarks/diagnose_alpha.py OUT.jsonl --model mcr --replicates 50
 Summary: python benchmarks/diagnose_alpha.py OUT.jsonl --summary --alphas 0.05,0.01

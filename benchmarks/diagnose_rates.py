@@ -118,12 +118,19 @@ def classify(rows: list[dict], gates: tuple[float, ...],
     return "\n".join(out) if out else "no false alarm and no missed plant"
 
 
+def shipped_gates() -> tuple[float, ...]:
+    """The soil model's gates in the ``--gates`` order: GAIN, SHARE, BIC, ALPHA, BIG_GAIN,
+    SHARE_BIG."""
+    from terrainctl.diagnose.adapters import SoilAdapter
+    g = SoilAdapter.gates
+    return (g.min_gain, g.fold_share, g.bic, g.alpha, g.big_gain, g.fold_share_big)
+
+
 def summary(rows: list[dict], gates: tuple[float, ...] | None = None,
             own: dict[str, tuple[float, ...]] | None = None, by_rho: bool = False) -> str:
     lost = 0
     if own and gates is None:
-        from terrainctl.diagnose import engine as e
-        gates = (e.MIN_GAIN, e.FOLD_SHARE, e.BIC_GATE, e.ALPHA, e.BIG_GAIN, e.FOLD_SHARE_BIG)
+        gates = shipped_gates()
     if gates is not None:
         rows = [dict(r, **dict(zip(("verdict", "effect"), redecide(r, *gates, own=own))))
                 for r in rows if "candidates" in r]
@@ -210,10 +217,7 @@ def main() -> None:
         if "--gates" in sys.argv:
             gates = tuple(float(v) for v in sys.argv[sys.argv.index("--gates") + 1].split(","))
         if mode == "--classify":
-            from terrainctl.diagnose.adapters import SoilAdapter
-            g = SoilAdapter.gates
-            shipped = (g.min_gain, g.fold_share, g.bic, g.alpha, g.big_gain, g.fold_share_big)
-            print(classify(rows, gates or shipped, own))
+            print(classify(rows, gates or shipped_gates(), own))
         else:
             print(summary(rows, gates, own, "--by-rho" in sys.argv))
         return

@@ -20,7 +20,6 @@ import numpy as np
 
 from ..errors import UsageError
 from .adapters import get_adapter
-from .gates import DEFAULT_GATES
 from .bootstrap import bootstrap_maxt
 from .effects import Effect, Registry, builtin_registry, load_effects_file
 from .engine import Candidate, Selection, State, forward_select
@@ -123,7 +122,7 @@ def _fmt_pct(x: float) -> str:
 
 def verdict_message(verdict: str, effect: str | None, cands: list[Candidate],
                     rs: ResidualStructure, with_: list[str], before: dict, after: dict | None,
-                    unit: str, primary: str, alpha: float = DEFAULT_GATES.alpha) -> str:
+                    unit: str, primary: str, alpha: float) -> str:
     parts = []
     if with_ and after is not None:
         b, a = before["heldout_rmse"], after["heldout_rmse"]

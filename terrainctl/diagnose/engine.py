@@ -18,7 +18,6 @@ from scipy.optimize import lsq_linear
 
 from ..threads import single_thread
 from .effects import Effect
-from .gates import DEFAULT_GATES
 from .model import (
     Composite,
     Dataset,
@@ -36,14 +35,8 @@ from .stats import (
     score_test,
 )
 
-# The gates' values are the adapter's (``ModelAdapter.gates``); these names are the defaults.
-ALPHA = DEFAULT_GATES.alpha
-MIN_GAIN = DEFAULT_GATES.min_gain
-FOLD_SHARE = DEFAULT_GATES.fold_share
-BIG_GAIN, FOLD_SHARE_BIG = DEFAULT_GATES.big_gain, DEFAULT_GATES.fold_share_big
+# The gates' thresholds are the adapter's (``ModelAdapter.gates``, diagnose/gates.py).
 ACTIVE_RMS = 0.25        # a fold 'sees' an effect whose term moves it by 0.25 noise sd (RMS)
-MIN_ACTIVE_FOLDS = DEFAULT_GATES.min_active_folds
-BIC_GATE = DEFAULT_GATES.bic
 CANDIDATE_NFEV = 60      # candidates start one Gauss-Newton step from their optimum
 # UNTESTED: a candidate with raw score-test p >= alpha fails gate 1 whatever follows (Holm only
 # raises p), so screen neither fits nor cross-validates it (empty params, NaN gain and delta BIC,
@@ -267,7 +260,7 @@ class Candidate:
     folds_improved_active: int = 0
     p_boot: float | None = None
     t_stat: float = float("nan")
-    folds_computed: bool = True     # False: raw p >= ALPHA, neither fitted nor cross-validated
+    folds_computed: bool = True     # False: raw p >= alpha, neither fitted nor cross-validated
     nuisance: list[dict] = field(default_factory=list)   # gate figures per nuisance variant
 
     def to_dict(self) -> dict:
@@ -345,7 +338,7 @@ def screen(adapter: ModelAdapter, ds: Dataset, state: State, candidates: Sequenc
 
     n_tests: size of the family Holm corrects for when ``candidates`` are the smallest-p
     members of a larger one (term proposal screens the best few of its library).
-    folds_for_all: fit and cross-validate also the candidates with raw p >= ALPHA (UNTESTED).
+    folds_for_all: fit and cross-validate also the candidates with raw p >= alpha (UNTESTED).
 
     Long because each candidate runs one fixed sequence (score test, refit from the
     Gauss-Newton start, held-out gain, the folds where it acts) whose intermediate arrays all

@@ -11,7 +11,6 @@ from typing import Any
 import numpy as np
 
 from ..plotting import save_png, subplots
-from .engine import MIN_GAIN
 
 DPI = 80
 
@@ -148,8 +147,9 @@ def candidates_figure(res: Any, out: Path) -> Path | None:
     gains = [100 * c.heldout_gain for c in cands][::-1]
     cols = ["C2" if c.accepted else ("C1" if c.passes else "0.6") for c in cands][::-1]
     ax.barh(names, gains, color=cols)
-    ax.axvline(100 * MIN_GAIN, color="k", lw=0.6, ls="--")
-    ax.set_xlabel(f"held-out MSE gain by run [%] (dashed: {100 * MIN_GAIN:.1f} % gate)", fontsize=8)
+    gate = res.data["gates"]["min_gain"]
+    ax.axvline(100 * gate, color="k", lw=0.6, ls="--")
+    ax.set_xlabel(f"held-out MSE gain by run [%] (dashed: {100 * gate:.1f} % gate)", fontsize=8)
     ax.tick_params(labelsize=7)
     ax.set_title("\n".join(textwrap.wrap(res.message.split(";")[0], 60)), fontsize=7)
     fig.tight_layout()

@@ -241,14 +241,15 @@ def test_finalists_take_at_most_two_terms_per_channel():
 
 
 def test_library_gate_holds_library_terms_to_the_library_bar():
-    from terrainctl.diagnose.engine import MIN_GAIN, Candidate
+    from terrainctl.diagnose.engine import Candidate
+    from terrainctl.diagnose.gates import DEFAULT_GATES
     from terrainctl.diagnose.terms import LIBRARY_MIN_GAIN, library_gate
 
     def cand(gain: float, passes: bool, reason: str) -> Candidate:
         return Candidate("t", gain, 1e-6, 1e-5, -50.0, 8, 8, False, {}, "hac", -0.1,
                          passes=passes, reason=reason)
 
-    between = cand(0.5 * (MIN_GAIN + LIBRARY_MIN_GAIN), True, "passes all three gates")
+    between = cand(0.5 * (DEFAULT_GATES.min_gain + LIBRARY_MIN_GAIN), True, "passes all three gates")
     library_gate(between)
     assert not between.passes and between.reason.endswith("(library bar)")
     big = cand(2 * LIBRARY_MIN_GAIN, True, "passes all three gates")
@@ -266,12 +267,13 @@ def test_null_testbed_log_gets_no_load_proxy_term():
     """Seed 554 of the benchmark's null-soil case: time_in_run * W (a proxy of the slip program
     times the load) passed every engine gate at +3.4 % held-out gain on the soil fit's own
     misfit, and was proposed; the library bar stops it."""
-    from terrainctl.diagnose.engine import MIN_GAIN
+    from terrainctl.diagnose.adapters import SoilAdapter
     from terrainctl.diagnose.terms import LIBRARY_MIN_GAIN
+    min_gain = SoilAdapter.gates.min_gain
     log, _ = simulate_testbed(seed=554, effects=[("battery-sag", {"a": 0.0})], duration=15.0)
     d = diagnose([log], "soil", max_steps=1, propose=True).to_dict()
     assert d["proposal"]["terms"] == [] and d["proposed_terms"] == []
     only_bar = [r for r in d["proposal"]["steps"][0]
-                if MIN_GAIN < r["heldout_gain"] <= LIBRARY_MIN_GAIN
+                if min_gain < r["heldout_gain"] <= LIBRARY_MIN_GAIN
                 and r["reason"].endswith("(library bar)") and ";" not in r["reason"]]
     assert only_bar, d["proposal"]["steps"][0]
